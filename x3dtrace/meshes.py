@@ -55,6 +55,7 @@ import math
 
 import mapbox_earcut
 import numpy as np
+from numba import njit
 
 from x3dtrace.errors import GeometryError
 from x3dtrace.mesh import LocalMesh
@@ -360,9 +361,8 @@ def _corner_neighbours(fstart, flen):
     """Next and previous corner (within its face) of each corner, (C,) each."""
     C = int(flen.sum())
     if flen.size and bool((flen == 3).all()):
-        k = np.arange(C, dtype=np.int64)
-        base = k - k % 3
-        return base + (k + 1) % 3, base + (k + 2) % 3
+        k = np.arange(C, dtype=np.int64).reshape(-1, 3)
+        return k[:, [1, 2, 0]].reshape(-1), k[:, [2, 0, 1]].reshape(-1)
     start = np.repeat(fstart, flen)
     length = np.repeat(flen, flen)
     local = np.arange(C, dtype=np.int64) - start
@@ -389,22 +389,36 @@ def _pairs_in_runs(sorted_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """Connected-component label of each of ``n`` nodes joined by links (i, j)."""
-    label = np.arange(n, dtype=np.int64)
-    while i.size:
-        ri, rj = label[i], label[j]
-        differ = ri != rj
-        if not differ.any():
-            break
-        i, j, ri, rj = i[differ], j[differ], ri[differ], rj[differ]
-        # hook the larger root under the smaller; labels only ever decrease
-        np.minimum.at(label, np.maximum(ri, rj), np.minimum(ri, rj))
-        while True:  # pointer jumping until every node points at its root
-            nxt = label[label]
-            if np.array_equal(nxt, label):
-                break
-            label = nxt
-    return label
+    """Connected-component label of each of ``n`` nodes joined by links (i, j).
+
+    i, j : (m,) int64 node indices.  Returns (n,) int64: the smallest node index
+    of each node's component (so labels are the same whatever the link order).
+    """
+    return _union_find(n, np.ascontiguousarray(i, np.int64), np.ascontiguousarray(j, np.int64))
+
+
+@njit(nogil=True, cache=True)
+def _union_find(n, i, j):  # pragma: no cover (compiled)
+    """Union-find over the links, each root the smallest index of its tree: a parent
+    is never larger than its child (hooks go larger → smaller, path halving only
+    shortcuts to ancestors), so one pass in index order resolves every label."""
+    parent = np.arange(n)
+    for k in range(i.shape[0]):
+        a = i[k]
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        b = j[k]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a < b:
+            parent[b] = a
+        elif b < a:
+            parent[a] = b
+    for c in range(n):
+        parent[c] = parent[parent[c]]
+    return parent
 
 
 def _smooth_normals(pts, cvert, fstart, flen, face_unit, face_ok, crease):
@@ -447,7 +461,11 @@ def _smooth_normals(pts, cvert, fstart, flen, face_unit, face_ok, crease):
     link_j = np.concatenate([np.where(same, h2, nxt[h2]), np.where(same, nxt[h2], h2), nxt[zero]])
     del h1, h2, same, zero, vb
     label = _components(cvert.size, link_i, link_j)
-    return _bincount3(label, weighted, cvert.size), label
+    # Number the groups 0..K-1 in order of their smallest corner (the label), so the
+    # sums (and their normalisation) are K rows, not one per corner.
+    root = label == np.arange(cvert.size)
+    group = (np.cumsum(root) - 1)[label]
+    return _bincount3(group, weighted, int(root.sum())), group
 
 
 # --------------------------------------------------------------------------

@@ -633,3 +633,30 @@ def test_random_meshes_give_unit_front_facing_normals(seed, crease, ccw, convex)
         triangles_of_faces = np.all(sizes == 3)
         if triangles_of_faces:
             assert_front_facing(flat)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 40).flatmap(
+    lambda n: st.tuples(st.just(n), st.lists(st.tuples(st.integers(0, n - 1),
+                                                       st.integers(0, n - 1)), max_size=60))))
+def test_components_label_each_node_with_its_components_smallest_node(graph):
+    # Reference by hand-rolled flood fill: the label of a node is the smallest node
+    # reachable from it (crease smoothing numbers its corner groups by it).
+    from x3dtrace.meshes import _components
+
+    n, links = graph
+    neighbours = [set() for _ in range(n)]
+    for a, b in links:
+        neighbours[a].add(b)
+        neighbours[b].add(a)
+    expected = np.empty(n, np.int64)
+    for start in range(n):
+        seen, todo = {start}, [start]
+        while todo:
+            for m in neighbours[todo.pop()] - seen:
+                seen.add(m)
+                todo.append(m)
+        expected[start] = min(seen)
+    i = np.array([a for a, _ in links], np.int64)
+    j = np.array([b for _, b in links], np.int64)
+    assert_array_equal(_components(n, i, j), expected)
