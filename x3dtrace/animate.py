@@ -7,7 +7,7 @@ never written, so any frame can be computed alone, in any order or process.
 
 from __future__ import annotations
 
-from .events import cascade
+from .events import cascade, has_events
 from .nodes import Node, SceneGraph
 
 
@@ -39,6 +39,6 @@ def evaluate(graph: SceneGraph, time: float, seed_splines: bool = False) -> Fiel
     seed_splines : evaluate spline interpolators in the course seed's simplified
         form (no F± key-spacing factors) instead of the standard's.
     """
-    if not graph.routes:
+    if not has_events(graph):
         return FieldValues({}, time)
     return FieldValues(cascade(graph, time, seed_splines), time)

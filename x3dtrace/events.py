@@ -22,6 +22,7 @@ from collections import defaultdict, deque
 import numpy as np
 
 from . import interpolate as ip
+from . import script
 from .errors import GeometryError, X3DError, warn
 from .nodes import Access, Node, SceneGraph
 from .timesensor import check_timesensor, timesensor_state
@@ -152,9 +153,18 @@ def _receive(node: Node, field: str, value, overlay: dict, t: float, seed_spline
     return []
 
 
+def has_events(graph: SceneGraph) -> bool:
+    """Can anything change after loading (a ROUTE, or a Script that may write)?"""
+    return bool(graph.routes) or any(script.is_script(n) for n in graph.walk())
+
+
 def cascade(graph: SceneGraph, t: float, seed_splines: bool = False,
             log: dict | None = None) -> dict:
     """``{(serial, field): value}`` after all events of timestamp ``t``.
+
+    The cascade starts with the Scripts' ``initialize()`` events (load-time
+    events, the same at every frame), then the TimeSensors' events; Scripts
+    that received events run ``eventsProcessed()`` when the queue is empty.
 
     log : if given, receives every event sent or received at ``t`` as
         ``{(serial, field): value}``, outputs such as ``value_changed`` included
@@ -164,25 +174,59 @@ def cascade(graph: SceneGraph, t: float, seed_splines: bool = False,
     for route in graph.routes:
         routes[(route.from_node.serial, route.from_field)].append(route)
     overlay: dict = {}
-    sent: set = set()
+    scripts = [n for n in graph.walk() if script.is_script(n)]
+    runtime = script.Runtime(graph, t, overlay) if scripts else None
     queue = deque()
+
+    def run(events, sent):
+        # Script output: events out of the script, or (directOutput) into a node.
+        for node, field, value, direct in events:
+            if not direct:
+                queue.append((node, field, value))
+                continue
+            key = (node.serial, field)
+            if key in sent:
+                continue
+            sent.add(key)
+            if log is not None:
+                log[key] = value
+            for out_field, out_value in _receive(node, field, value, overlay, t, seed_splines):
+                queue.append((node, out_field, out_value))
+
+    def drain(sent):
+        pending = {}
+        while queue:
+            node, field, value = queue.popleft()
+            if log is not None:
+                log[(node.serial, field)] = value
+            for route in routes.get((node.serial, field), ()):
+                target = route.to_node
+                key = (target.serial, route.to_field)
+                if key in sent:
+                    continue            # one event per field per timestamp breaks loops
+                sent.add(key)
+                if log is not None:
+                    log[key] = value
+                if script.is_script(target):
+                    pending[target.serial] = target
+                    run(runtime.receive(target, route.to_field, value), sent)
+                    continue
+                for out_field, out_value in _receive(target, route.to_field, value, overlay, t,
+                                                     seed_splines):
+                    queue.append((target, out_field, out_value))
+            if not queue and pending:
+                for target in pending.values():
+                    run(runtime.events_processed(target), sent)
+                pending = {}
+
+    # Load-time events: initialize() of every Script, each with its own field budget.
+    load_sent: set = set()
+    for node in scripts:
+        run(runtime.start(node), load_sent)
+    drain(load_sent)
     for node in graph.walk():
         if node.type_name == "TimeSensor":
             for field, value in _sensor_events(node, t):
                 queue.append((node, field, value))
-    while queue:
-        node, field, value = queue.popleft()
-        if log is not None:
-            log[(node.serial, field)] = value
-        for route in routes.get((node.serial, field), ()):
-            target = route.to_node
-            key = (target.serial, route.to_field)
-            if key in sent:
-                continue            # one event per field per timestamp breaks loops
-            sent.add(key)
-            if log is not None:
-                log[key] = value
-            for out_field, out_value in _receive(target, route.to_field, value, overlay, t,
-                                                 seed_splines):
-                queue.append((target, out_field, out_value))
+    drain(set())
     return overlay

@@ -413,6 +413,12 @@ _DRAG = _POINTING + [f(F.SFBool, "autoOffset", True), f(F.SFVec3f, "trackPoint_c
 _REGION = _SENSOR + [f(F.SFVec3f, "center", (0, 0, 0)), f(F.SFVec3f, "size", (0, 0, 0)),
                      f(F.SFTime, "enterTime", 0.0, O), f(F.SFTime, "exitTime", 0.0, O)]
 _IGNORED = {"sensor"}
+# Scripting: each Script node adds its own declared fields (x3dtrace.script.ScriptType).
+declare("Script", "children", [
+    f(F.MFString, "url", ()), f(F.SFBool, "directOutput", False, I),
+    f(F.SFBool, "mustEvaluate", False, I), f(F.SFBool, "load", True),
+    f(F.SFTime, "autoRefresh", 0.0), f(F.SFTime, "autoRefreshTimeLimit", 3600.0),
+    f(F.SFString, "description", "")], roles={"script"})
 declare("TouchSensor", "children", _POINTING + [
     f(F.SFVec3f, "hitNormal_changed", (0, 0, 0), O), f(F.SFVec3f, "hitPoint_changed", (0, 0, 0), O),
     f(F.SFVec2f, "hitTexCoord_changed", (0, 0), O), f(F.SFTime, "touchTime", 0.0, O)],

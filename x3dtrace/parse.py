@@ -23,7 +23,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from . import classic, proto
+from . import classic, proto, script
 from . import fields as F
 from .errors import FileLoc, X3DError, warn
 from .urls import resolve_local
@@ -48,7 +48,7 @@ _IGNORED_ATTRIBUTES = {"DEF", "USE", "containerField", "class", "id", "style"}
 _HEAD_ELEMENTS = {"head", "meta", "component", "unit", "Scene"}
 # Nodes of later issues that the loader recognises by name to say so precisely.
 _PROTO_ELEMENTS = {"ProtoDeclare", "ExternProtoDeclare", "ProtoInstance", "IS", "connect",
-                   "fieldValue", "field", "ProtoInterface", "ProtoBody", "Script",
+                   "fieldValue", "field", "ProtoInterface", "ProtoBody",
                    "IMPORT", "EXPORT"}
 
 
@@ -239,7 +239,7 @@ class _Loader:
             return proto.element(self, elem, scope, depth, stack)
         node_type = REGISTRY.get(name)
         if node_type is None:
-            what = "Script/IMPORT/EXPORT support is not implemented" if name in _PROTO_ELEMENTS \
+            what = "IMPORT/EXPORT support is not implemented" if name in _PROTO_ELEMENTS \
                 else "unknown node"
             warn(f"{what}: <{name}> ignored", loc, name)
             return None
@@ -249,7 +249,7 @@ class _Loader:
             if node is None:
                 raise X3DError(f"USE {use!r} names no DEF before it in this file", loc, name,
                                "USE")
-            if node.type is not node_type:
+            if node.type.name != node_type.name:
                 raise X3DError(f"USE {use!r} is a {node.type_name}, not a {name}", loc, name,
                                "USE")
             return node
@@ -259,6 +259,9 @@ class _Loader:
         def_name = elem.get("DEF")
         label = f"{name} {def_name!r}" if def_name else name
         values = {}
+        if "script" in node_type.roles:
+            # A Script declares fields of its own: its node type is its own.
+            node_type, values = script.node_type(self, elem, scope, depth, stack, label)
         for attr, text in elem.attrib.items():
             attr = _local(attr) or attr
             if attr in _IGNORED_ATTRIBUTES:
@@ -284,6 +287,8 @@ class _Loader:
             child_name = _local(child.tag)
             if not child_name:
                 continue
+            if child_name == "field" and "script" in node_type.roles:
+                continue                      # read by script.node_type
             if "inline" in node_type.roles:
                 warn(f"<{child_name}> inside an Inline is ignored (an Inline's content comes "
                      "from its url)", FileLoc(scope.path, child.sourceline), label)

@@ -158,9 +158,9 @@ def _zero(ftype: F.FieldType):
     return ftype.frozen(0 if ftype.width == 1 else np.zeros(ftype.width))
 
 
-def _interface_field(elem, scope, proto_name: str, with_values: bool) -> ProtoField:
+def interface_field(elem, scope, label: str, with_values: bool) -> ProtoField:
+    """One ``<field name type accessType value>`` of a prototype or Script."""
     loc = _loc(scope, elem)
-    label = f"ProtoDeclare {proto_name!r}"
     name = elem.get("name")
     if not name:
         raise X3DError("<field> lacks a name", loc, label)
@@ -201,7 +201,7 @@ def declare(loader, elem, scope) -> ProtoDecl:
         if kind == "ProtoInterface":
             for field in child:
                 if _local(field) == "field":
-                    spec = _interface_field(field, scope, name, with_values=True)
+                    spec = interface_field(field, scope, f"ProtoDeclare {name!r}", with_values=True)
                     fields[spec.name] = spec
                 elif _local(field):
                     warn(f"<{_local(field)}> in a ProtoInterface; ignored", _loc(scope, field),
@@ -228,7 +228,7 @@ def extern(loader, elem, scope, depth, stack) -> None:
         urls = F.MFString.parse(elem.get("url") or "")
     except F.FieldParseError as exc:
         raise X3DError(f"bad url: {exc}", loc, label, "url") from None
-    declared = [_interface_field(c, scope, name, with_values=False) for c in elem
+    declared = [interface_field(c, scope, f"ExternProtoDeclare {name!r}", with_values=False) for c in elem
                 if _local(c) == "field"]
     base = Path(scope.path).parent
     for url in urls:

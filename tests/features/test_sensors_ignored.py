@@ -89,7 +89,7 @@ def test_coverage_tool_classifies_the_coverage_scenes():
         gaps = coverage.check(SCENES / "coverage" / "still_unsupported.x3d")
     assert sensors["status"] == "rendered" and sensors["nodes"] == {}
     assert gaps["status"] == "warned"
-    assert gaps["nodes"] == {"Script": "unknown"}
+    assert gaps["nodes"] == {"ParticleSystem": "unknown"}
     assert coverage.summary([sensors, gaps])["clean_share"] == 0.5
 
 
