@@ -7,11 +7,23 @@ bottom of the picture, as X3D texture coordinates run), c = 1 (intensity),
 texels and linear between mip levels (trilinear): the level comes from the
 hit's footprint in texels, taken from ray differentials by the caller, so a
 texture seen from afar is averaged instead of aliased (the moiré scene).
+
+A second filter, ``"xite"`` (:func:`use_filter`), reproduces what X_ITE 15 shows
+in Chromium with its default TextureQuality MEDIUM (minificationFilter
+NEAREST_PIXEL_AVG_MIPMAP = GL ``NEAREST_MIPMAP_LINEAR``, magnification
+``LINEAR``) on the SwiftShader GPU its reference renders were made with: mip
+levels that are point-decimated (each texel of level k+1 is one texel of level
+k, not the mean of four), the nearest texel in each of the two levels around
+the level of detail λ, linear between them, and bilinear on level 0 where
+λ ≤ 0.  It is for comparing with those renders: it aliases (the moiré plane's
+far end shows whole stripes), so it is not the default.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import functools
 import math
 import os
 from pathlib import Path
@@ -26,6 +38,29 @@ MAX_TEXTURE_SIDE = 8192
 #: The image shown where a texture cannot be read: a magenta/black checker of
 #: 4×4-texel squares (so bilinear filtering leaves pure magenta inside them).
 _MISSING = np.kron(np.array([[1, 0], [0, 1]], float), np.ones((4, 4)))[:, :, None] * [1, 0, 1]
+
+#: Texture filters: "trilinear" (the default) and "xite" (see the module docstring).
+FILTERS = ("trilinear", "xite")
+_filter = "trilinear"
+
+
+def texture_filter() -> str:
+    """The filter texture lookups use now (one of :data:`FILTERS`)."""
+    return _filter
+
+
+@contextlib.contextmanager
+def use_filter(name: str):
+    """Use filter ``name`` for every lookup inside the ``with`` block (process-wide:
+    render threads see it; cluster workers do not)."""
+    global _filter
+    if name not in FILTERS:
+        raise ValueError(f"unknown texture filter {name!r} (one of {', '.join(FILTERS)})")
+    previous, _filter = _filter, name
+    try:
+        yield
+    finally:
+        _filter = previous
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -64,12 +99,15 @@ class Texture:
         """(k, c) float64 filtered values at texture coordinates ``st`` (k, 2).
 
         footprint : (k,) size of the hit's pixel in texture-coordinate units
-        (None: the finest level, plain bilinear).
+        (None: the finest level, plain bilinear).  The filter is
+        :func:`texture_filter`'s.
         """
         if footprint is None:
             return _bilinear(self.levels[0], st, self.repeat_s, self.repeat_t)
         h, w = self.levels[0].shape[:2]
         texels = np.maximum(footprint * max(h, w), 1e-12)
+        if _filter == "xite":
+            return self._sample_xite(st, np.log2(texels))
         lod = np.clip(np.log2(texels), 0.0, len(self.levels) - 1)
         low = np.floor(lod).astype(np.int64)
         frac = (lod - low)[:, None]
@@ -82,6 +120,66 @@ class Texture:
                 a = a + frac[sel] * (b - a)
             out[sel] = a
         return out
+
+    @functools.cached_property
+    def decimated_levels(self) -> tuple:
+        """The mip pyramid as X_ITE's reference renders have it: level k+1 takes one
+        texel of level k per texel, not a mean (built on first use)."""
+        levels = [self.levels[0]]
+        while levels[-1].shape[0] > 1 or levels[-1].shape[1] > 1:
+            levels.append(_decimate(levels[-1]))
+            levels[-1].flags.writeable = False
+        return tuple(levels)
+
+    def _sample_xite(self, st: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """GL NEAREST_MIPMAP_LINEAR on :attr:`decimated_levels`, LINEAR where λ ≤ 0."""
+        levels = self.decimated_levels
+        out = np.empty((len(st), self.channels))
+        mag = lam <= 0.0
+        if mag.any():
+            out[mag] = _bilinear(levels[0], st[mag], self.repeat_s, self.repeat_t)
+        lod = np.minimum(lam[~mag], len(levels) - 1)
+        low = np.floor(lod).astype(np.int64)
+        frac = (lod - low)[:, None]
+        sub = st[~mag]
+        res = np.empty((len(sub), self.channels))
+        for level in np.unique(low):
+            sel = low == level
+            a = _nearest(levels[level], sub[sel], self.repeat_s, self.repeat_t)
+            if level + 1 < len(levels):
+                b = _nearest(levels[level + 1], sub[sel], self.repeat_s, self.repeat_t)
+                a = a + frac[sel] * (b - a)
+            res[sel] = a
+        out[~mag] = res
+        return out
+
+
+def _decimate(image: np.ndarray) -> np.ndarray:
+    """Half-size (floor) level by point sampling, as measured on X_ITE's renders.
+
+    Each destination texel takes the source texel under its centre, rounding up
+    at the tie, in the image's top-row-first order: on even sides, column 2i+1
+    and (rows counted from the bottom, as stored here) row 2j.  (Fitting
+    X_ITE's pixels of the texturas scene to level-0 texels leaves under 1.2
+    levels of residual with this rule; a 2×2 mean leaves far more.)
+    """
+    h, w = image.shape[:2]
+    if h > 1:
+        h1 = h // 2
+        top_first = np.floor((np.arange(h1) + 0.5) * h / h1).astype(np.int64)
+        image = image[(h - 1 - top_first)[::-1]]
+    if w > 1:
+        w1 = w // 2
+        image = image[:, np.floor((np.arange(w1) + 0.5) * w / w1).astype(np.int64)]
+    return np.ascontiguousarray(image)
+
+
+def _nearest(image: np.ndarray, st: np.ndarray, repeat_s: bool, repeat_t: bool) -> np.ndarray:
+    """Nearest-texel lookup (GL NEAREST): texel floor(s·w); wrap or clamp per axis."""
+    h, w = image.shape[:2]
+    x = np.floor(st[:, 0] * w).astype(np.int64)
+    y = np.floor(st[:, 1] * h).astype(np.int64)
+    return image[_wrap(y, h, repeat_t), _wrap(x, w, repeat_s)]
 
 
 def _halve(image: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ from PIL import Image
 
 import x3dtrace
 from x3dtrace import X3DError, X3DWarning
-from x3dtrace.textures import Texture, pixel_texture_image
+from x3dtrace.textures import Texture, pixel_texture_image, texture_filter, use_filter
 from tests.conftest import x3d
 
 
@@ -102,6 +102,39 @@ def test_moire_scene_is_smooth(tmp_path):
     mean = (255 + 50) / 2 / 255
     # Point sampling would give whole stripes here (0.196 or 1.0); filtering gives the mean.
     assert np.abs(far - mean).max() < 0.05, np.abs(far - mean).max()
+
+
+def test_xite_filter_decimates_mip_levels():
+    """X_ITE's reference renders have point-decimated mip levels: on even sides each
+    level-1 texel is level 0's texel at column 2i+1, row 2j (rows from the bottom)."""
+    image = np.arange(8 * 6, dtype=float).reshape(8, 6, 1) / 47
+    levels = Texture.from_array(image).decimated_levels
+    assert [lv.shape[:2] for lv in levels] == [(8, 6), (4, 3), (2, 1), (1, 1)]
+    assert_allclose(levels[1], image[0::2, 1::2])
+    assert_allclose(levels[2], image[0::2, 1::2][0::2, 1::2])
+
+
+def test_xite_filter_is_nearest_mipmap_linear():
+    """use_filter("xite"): GL NEAREST_MIPMAP_LINEAR on the decimated levels, bilinear
+    (LINEAR magnification) where λ ≤ 0; the default filter comes back after the block."""
+    rng = np.random.default_rng(3)
+    image = rng.uniform(size=(16, 16, 3))
+    texture = Texture.from_array(image)
+    st = rng.uniform(size=(200, 2))
+    x, y = np.floor(st[:, 0] * 16).astype(int), np.floor(st[:, 1] * 16).astype(int)
+    level1 = image[0::2, 1::2]
+    expected = 0.75 * image[y, x] + 0.25 * level1[y // 2, x // 2]     # λ = 0.25
+    assert texture_filter() == "trilinear"
+    with use_filter("xite"):
+        assert texture_filter() == "xite"
+        got = texture.sample(st, np.full(200, 2 ** 0.25 / 16))
+        magnified = texture.sample(st, np.full(200, 0.5 / 16))         # λ = −1
+    assert texture_filter() == "trilinear"
+    assert_allclose(got, expected, atol=1e-12)
+    assert_allclose(magnified, texture.sample(st, None), atol=1e-12)
+    with pytest.raises(ValueError, match="unknown texture filter 'box'"):
+        with use_filter("box"):
+            pass
 
 
 def test_missing_texture_warns_and_shows_fallback(tmp_path):
