@@ -9,6 +9,11 @@ with times for animated scenes).  Prints a markdown table: per scene, the
 share of pixels within the tolerance on meshes/Box faces covered by both,
 the same for curved primitives (reported only), the coverage mismatch and
 PSNR over the whole image.
+
+Textures use x3dtrace's default filter (trilinear, as ``x3dtrace compare``
+renders); ``--texture-filter xite`` filters them as X_ITE's reference renders
+show them (:mod:`x3dtrace.textures`), which is what the textured scenes' 97 %
+criterion at 4 levels is measured with.
 """
 
 from __future__ import annotations
@@ -51,6 +56,7 @@ def jobs(scenes: Path, refs: Path):
 def main(argv=None) -> int:
     import x3dtrace
     from x3dtrace.compare import compare_scene
+    from x3dtrace.textures import use_filter
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=Path, default=SHARED / "3D")
@@ -61,11 +67,15 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, help="also write the figures as JSON")
     ap.add_argument("--no-straighten", action="store_true",
                     help="keep viewpoint roll (X_ITE, the default reference, removes it)")
+    ap.add_argument("--texture-filter", choices=("trilinear", "xite"), default="trilinear",
+                    help="texture filter to render with (default trilinear, x3dtrace's own; "
+                         "xite: as the X_ITE references filter)")
     args = ap.parse_args(argv)
     if not args.refs.exists():
         print(f"no reference folder {args.refs}", file=sys.stderr)
         return 2
     rows = []
+    print(f"texture filter: {args.texture_filter}\n")
     print(f"| scene | t | mesh/Box px | within {args.tolerance} | curved px | within "
           f"{args.tolerance} | coverage mismatch | PSNR dB |")
     print("|---|---|---|---|---|---|---|---|")
@@ -77,9 +87,10 @@ def main(argv=None) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                cmp = compare_scene(x3dtrace.load(scene_path), png, time=t,
-                                    tolerance=args.tolerance,
-                                    straighten_horizon=not args.no_straighten)
+                with use_filter(args.texture_filter):
+                    cmp = compare_scene(x3dtrace.load(scene_path), png, time=t,
+                                        tolerance=args.tolerance,
+                                        straighten_horizon=not args.no_straighten)
             except x3dtrace.X3DError as exc:
                 print(f"| {name} | {t:g} | error: {exc} |||||")
                 continue

@@ -13,6 +13,7 @@ import pytest
 
 import x3dtrace
 from x3dtrace.compare import compare_scene
+from x3dtrace.textures import use_filter
 from tests.conftest import COURSE, requires_shared
 
 pytestmark = [requires_shared, pytest.mark.corpus]
@@ -57,22 +58,31 @@ def test_matches_xite(name):
 
 #: Issue 4: textured and transparent scenes, at 4 levels (texture filters differ).
 TEXTURED = [s for s in ALL if s.startswith(LATER)]
-#: Measured shares within 4 levels, and why they fall short of 97 %: X_ITE point-samples
-#: the moiré plane's far end (its image shows the aliasing this renderer filters away),
-#: and at the anti-aliased letter edges of insper.png the browser's colour-managed,
-#: GPU-filtered texels differ from pillow + littleCMS by more than 4 levels on 7-15 %
-#: of the covered pixels (no sub-texel shift, mip bias or linear-light filtering closes
-#: it; see the issue note).  Held at those figures so a regression shows.
+#: Measured shares within 4 levels with x3dtrace's default (trilinear) filter, and why
+#: they fall short of 97 %: the references' filter is not trilinear.  X_ITE's default
+#: TextureQuality MEDIUM asks for NEAREST_MIPMAP_LINEAR, and on the SwiftShader GPU of
+#: those renders the mip levels come out point-decimated (x3dtrace.textures, filter
+#: "xite"), so the moiré plane's far end shows whole stripes and insper.png's letter
+#: edges are sharper than a trilinear lookup.  Held at those figures so a regression shows.
 TEXTURE_FLOOR = {"texturas/moire/moire.x3d": 0.89, "texturas/textura/textura.x3d": 0.92,
                  "texturas/texturas/texturas.x3d": 0.86, "animacoes/voltas/voltas.x3d": 0.83}
+#: With the "xite" filter (as the references filter): measured 99.19 % (moire),
+#: 99.86 % (textura), 99.70 % (texturas), 99.20-100 % (voltas at t = 0, 0.5, 1.5, 3),
+#: 100 % (tri_textur and the transparency scenes).
+XITE_FILTER_FLOOR = {"texturas/moire/moire.x3d": 0.985, "animacoes/voltas/voltas.x3d": 0.99}
 
 
-@pytest.mark.parametrize("name", TEXTURED)
-def test_textured_and_transparent_match_xite(name):
+def _references(name):
     refs = [(0.0, COURSE / "xite" / name.replace(".x3d", ".png"))]
     if name.startswith("animacoes/"):
         refs += [(t, COURSE / "xite" / name.replace(".x3d", f"_t{t:.1f}.png"))
                  for t in (0.5, 1.5, 3.0)]
+    return refs
+
+
+@pytest.mark.parametrize("name", TEXTURED)
+def test_textured_and_transparent_match_xite(name):
+    refs = _references(name)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", x3dtrace.X3DWarning)
         scene = x3dtrace.load(COURSE / "3D" / name)
@@ -80,3 +90,15 @@ def test_textured_and_transparent_match_xite(name):
             cmp = compare_scene(scene, ref, time=t, tolerance=4, straighten_horizon=True)
             assert cmp.flat.pixels > 0
             assert cmp.flat.fraction_within >= TEXTURE_FLOOR.get(name, 0.97), (t, cmp.flat)
+
+
+@pytest.mark.parametrize("name", TEXTURED)
+def test_textured_and_transparent_match_xite_with_its_filter(name):
+    """Issue 4's criterion (97 % within 4 levels) with the references' own texture filter."""
+    with warnings.catch_warnings(), use_filter("xite"):
+        warnings.simplefilter("ignore", x3dtrace.X3DWarning)
+        scene = x3dtrace.load(COURSE / "3D" / name)
+        for t, ref in _references(name):
+            cmp = compare_scene(scene, ref, time=t, tolerance=4, straighten_horizon=True)
+            assert cmp.flat.pixels > 0
+            assert cmp.flat.fraction_within >= XITE_FILTER_FLOOR.get(name, 0.995), (t, cmp.flat)
