@@ -56,7 +56,6 @@ def jobs(scenes: Path, refs: Path):
 def main(argv=None) -> int:
     import x3dtrace
     from x3dtrace.compare import compare_scene
-    from x3dtrace.textures import use_filter
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=Path, default=SHARED / "3D")
@@ -87,10 +86,10 @@ def main(argv=None) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                with use_filter(args.texture_filter):
-                    cmp = compare_scene(x3dtrace.load(scene_path), png, time=t,
-                                        tolerance=args.tolerance,
-                                        straighten_horizon=not args.no_straighten)
+                cmp = compare_scene(x3dtrace.load(scene_path), png, time=t,
+                                    tolerance=args.tolerance,
+                                    straighten_horizon=not args.no_straighten,
+                                    texture_filter=args.texture_filter)
             except x3dtrace.X3DError as exc:
                 print(f"| {name} | {t:g} | error: {exc} |||||")
                 continue

@@ -132,15 +132,30 @@ class ShapeInstance:
     n_triangles: int = 0
 
 
+#: The panorama faces of a Background, in the order :attr:`Background.faces` keeps
+#: them: the cube faces at −Z, +Z, −X, +X, +Y, −Y of the Background's frame.
+PANORAMA_FACES = ("front", "back", "left", "right", "top", "bottom")
+
+
 @dataclasses.dataclass(frozen=True)
 class Background:
-    """Sky and ground gradients (X3D-NOTES section 4) in world space."""
+    """Sky and ground gradients (X3D-NOTES section 4) and the panorama cube, in world
+    space.  ``faces`` holds a Texture or None per :data:`PANORAMA_FACES` entry (empty:
+    no panorama); ``pixel_angle`` is the angle one pixel spans at the image centre
+    (radians; 0 for an orthographic view), which sizes the panorama's filter."""
 
     sky_angle: np.ndarray
     sky_color: np.ndarray
     ground_angle: np.ndarray
     ground_color: np.ndarray
     world_from_background: np.ndarray   # (3, 3) rotation
+    faces: tuple = ()
+    pixel_angle: float = 0.0
+
+    @property
+    def uniform(self) -> bool:
+        """One colour in every direction (the renderer fills instead of computing)."""
+        return len(self.sky_color) == 1 and len(self.ground_color) == 0 and not self.faces
 
 
 @dataclasses.dataclass(frozen=True)
@@ -157,6 +172,7 @@ class FrameScene:
     fog: Fog | None = None
     texture_mode: str = "modulate"
     lines: object = None          # overlay.WorldLines: line and point geometry
+    texture_filter: str = "trilinear"
 
 
 #: Default silhouette error target of the adaptive tessellation, in pixels.  The
@@ -175,6 +191,7 @@ class FlattenOptions:
     flat_normals : shade every triangle with its face normal (for speed/accuracy studies)
     resource_roots : folders texture URLs may read from (the scene's, and --allow-outside)
     texture_mode : "modulate" (X3D 4: texture × colour) or "replace" (X3D 3 tables)
+    texture_filter : "trilinear" or "xite" (:mod:`x3dtrace.textures`)
     shadows : "x3d" (lights with shadows TRUE), "all" or "none"
     """
 
@@ -186,6 +203,7 @@ class FlattenOptions:
     flat_normals: bool = False
     resource_roots: tuple = ()
     texture_mode: str = "modulate"
+    texture_filter: str = "trilinear"
     shadows: str = "x3d"
 
 
@@ -410,11 +428,14 @@ def _camera(c: _Collect, options: FlattenOptions, graph: SceneGraph) -> tuple[Ca
     return (camera.straightened() if options.straighten_horizon else camera), headlight
 
 
-def _background(c: _Collect) -> Background:
+def _background(c: _Collect, table: _TextureTable, camera: Camera, size) -> Background:
     if not c.backgrounds:
         zero = np.zeros(0)
         return Background(zero, np.zeros((1, 3)), zero, np.zeros((0, 3)), np.eye(3))
     node, world = c.backgrounds[0]
+    faces = _panorama(node, c.values, table)
+    pixel_angle = 0.0 if camera.ortho is not None else \
+        2.0 * camera.half_extents(*size)[1] / size[1]
     get = lambda f: np.asarray(c.values.get(node, f), float)  # noqa: E731
     sky_color, sky_angle = get("skyColor").reshape(-1, 3), get("skyAngle")
     ground_color, ground_angle = get("groundColor").reshape(-1, 3), get("groundAngle")
@@ -429,7 +450,22 @@ def _background(c: _Collect) -> Background:
         if np.any(np.diff(angles) < 0):
             raise X3DError(f"{what}Angle must increase", node.loc, node.label(), f"{what}Angle")
     rotation = world[:3, :3] / np.maximum(np.linalg.norm(world[:3, :3], axis=0), 1e-300)
-    return Background(sky_angle, sky_color, ground_angle, ground_color, rotation)
+    return Background(sky_angle, sky_color, ground_angle, ground_color, rotation, faces,
+                      pixel_angle)
+
+
+def _panorama(node: Node, values: FieldValues, table: _TextureTable) -> tuple:
+    """The six panorama textures of a Background (``frontUrl``…) or TextureBackground
+    (``frontTexture``…) in :data:`PANORAMA_FACES` order; () when it has none."""
+    if node.type_name == "TextureBackground":
+        faces = tuple(None if values.get(node, f"{face}Texture") is None
+                      else table.texture(values.get(node, f"{face}Texture"))
+                      for face in PANORAMA_FACES)
+    else:
+        faces = tuple(table.image(values.get(node, f"{face}Url"), node, False, False,
+                                  f"{face}Url") if values.get(node, f"{face}Url") else None
+                      for face in PANORAMA_FACES)
+    return faces if any(face is not None for face in faces) else ()
 
 
 # -- materials ----------------------------------------------------------------------------
@@ -444,33 +480,48 @@ class _TextureTable:
         self.textures, self.index = [], {}
 
     def add(self, node: Node | None) -> int:
+        """The index of ``node``'s texture in :attr:`textures`, or −1 for none."""
         if node is None:
             return -1
         if node.serial in self.index:
             return self.index[node.serial]
-        from . import textures as tx
-        get = lambda f: self.values.get(node, f)  # noqa: E731
-        name = node.type_name
-        if name == "ImageTexture":
-            # URLs resolve against the file the node is in (a string scene: its base_dir).
-            base = (Path(self.roots[0]) if node.loc.path == "<string>"
-                    else Path(node.loc.path).parent)
-            path = tx.resolve_texture_url(get("url"), base, self.roots, node.loc, node.label())
-            texture = self.cache.image_texture(path, get("repeatS"), get("repeatT"), node.loc,
-                                               node.label())
-        elif name == "PixelTexture":
-            image = tx.pixel_texture_image(get("image"))
-            texture = (tx.Texture.from_array(image, get("repeatS"), get("repeatT"), node.label())
-                       if image.size else None)
-            if texture is None:
-                return -1          # an empty PixelTexture: as if there were no texture
-        else:
-            warn(f"{name} is not rendered; the shape is drawn untextured", node.loc,
-                 node.label())
+        texture = self.texture(node)
+        if texture is None:
             return -1
         self.index[node.serial] = len(self.textures)
         self.textures.append(texture)
         return self.index[node.serial]
+
+    def texture(self, node: Node):
+        """The :class:`~x3dtrace.textures.Texture` of a texture node, or None."""
+        from . import textures as tx
+        get = lambda f: self.values.get(node, f)  # noqa: E731
+        name = node.type_name
+        if name == "MultiTexture":
+            # The first stage only (X3D 18.4.3's other stages and modes are not drawn).
+            stages = get("texture")
+            if len(stages) > 1:
+                warn(f"only the first of {len(stages)} MultiTexture stages is drawn",
+                     node.loc, node.label(), "texture")
+            return self.texture(stages[0]) if stages else None
+        if name == "ImageTexture":
+            # URLs resolve against the file the node is in (a string scene: its base_dir).
+            return self.image(get("url"), node, get("repeatS"), get("repeatT"))
+        if name == "PixelTexture":
+            image = tx.pixel_texture_image(get("image"))
+            # An empty PixelTexture: as if there were no texture.
+            return (tx.Texture.from_array(image, get("repeatS"), get("repeatT"), node.label())
+                    if image.size else None)
+        warn(f"{name} is not rendered; the shape is drawn untextured", node.loc, node.label())
+        return None
+
+    def image(self, urls, node: Node, repeat_s: bool, repeat_t: bool, field: str = "url"):
+        """The image texture of ``urls`` (an MFString of ``node``), resolved against
+        the file ``node`` is in; a magenta checker if none can be read."""
+        from . import textures as tx
+        base = Path(self.roots[0]) if node.loc.path == "<string>" else Path(node.loc.path).parent
+        path = tx.resolve_texture_url(urls, base, self.roots, node.loc, node.label(), field)
+        return self.cache.image_texture(path, repeat_s, repeat_t, node.loc, node.label())
 
 
 def _appearance(shape: Node, values: FieldValues, table: _TextureTable) -> dict:
@@ -515,6 +566,9 @@ def _texture_transform(shape: Node, values: FieldValues) -> np.ndarray | None:
     from .textures import texture_matrix
     appearance = values.get(shape, "appearance")
     node = values.get(appearance, "textureTransform") if appearance is not None else None
+    if node is not None and node.type_name == "MultiTextureTransform":
+        stages = values.get(node, "textureTransform")       # the first stage's transform
+        node = stages[0] if stages else None
     if node is None:
         return None
     get = lambda f: values.get(node, f)  # noqa: E731
@@ -593,14 +647,19 @@ class TessellationCache:
         return mesh
 
 
-def _geometry_values(node: Node, values: FieldValues) -> tuple:
-    """Every field value the tessellation of ``node`` reads (its own and its children's)."""
+def _geometry_values(node: Node, values: FieldValues, depth: int = 2) -> tuple:
+    """Every field value the tessellation of ``node`` reads: its own, its child nodes'
+    and theirs (a MultiTextureCoordinate's TextureCoordinate)."""
     out = []
     for name in node.values:
         value = values.get(node, name)
         out.append(value)
-        if isinstance(value, Node):
-            out.extend(values.get(value, n) for n in value.values)
+        if depth == 0:
+            continue
+        children = (value,) if isinstance(value, Node) else (
+            value if isinstance(value, tuple) and value and isinstance(value[0], Node) else ())
+        for child in children:
+            out.extend(_geometry_values(child, values, depth - 1))
     return tuple(out)
 
 
@@ -814,7 +873,8 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
     else:
         world = cache.world_mesh(instances, local_meshes, uv_matrices,
                                  lambda: _world_mesh(instances, local_meshes, n, uv_matrices))
-    return FrameScene(world, materials,
-                      tuple(instances), tuple(lights), scope, camera, _background(c), values.time,
-                      tuple(table.textures), _fog(c), options.texture_mode,
-                      _join_lines(line_parts))
+    background = _background(c, table, camera, size)
+    return FrameScene(world, materials, tuple(instances), tuple(lights), scope, camera,
+                      background, values.time, tuple(table.textures), _fog(c),
+                      options.texture_mode, _join_lines(line_parts),
+                      options.texture_filter)

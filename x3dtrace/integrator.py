@@ -292,7 +292,7 @@ def shade_plain_into(frame: FrameScene, accel: Accelerator, tables: ShadingTable
     """
     n = len(directions)
     bg = frame.background
-    if len(bg.sky_color) == 1 and len(bg.ground_color) == 0:
+    if bg.uniform:
         out_color[offset:offset + n] = bg.sky_color[0]          # a uniform sky: a fill
     else:
         out_color[offset:offset + n] = _background(frame, directions)
@@ -359,7 +359,7 @@ def _background(frame: FrameScene, directions: np.ndarray) -> np.ndarray:
     """(n, 3) float64 background colours (a constant fill for a uniform sky)."""
     bg = frame.background
     n = len(directions)
-    if len(bg.sky_color) == 1 and len(bg.ground_color) == 0:
+    if bg.uniform:
         color = np.empty((n, 3))
         color[:] = bg.sky_color[0]
         return color

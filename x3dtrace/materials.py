@@ -170,7 +170,8 @@ def surface(frame: FrameScene, points: np.ndarray, directions: np.ndarray, tri: 
                     continue
                 sel = np.flatnonzero(slots[:, slot] == index)
                 texture = frame.textures[index]
-                value = texture.sample(st[sel], None if size is None else size[sel])
+                value = texture.sample(st[sel], None if size is None else size[sel],
+                                       frame.texture_filter)
                 rgb = value[:, :3] if value.shape[1] >= 3 else np.repeat(value[:, :1], 3, 1)
                 t_alpha = value[:, -1] if value.shape[1] in (2, 4) else None
                 if slot == DIFFUSE:

@@ -180,6 +180,13 @@ declare("TextureTransform", "textureTransform", [
     f(F.SFVec2f, "center", (0, 0)), f(F.SFFloat, "rotation", 0.0), f(F.SFVec2f, "scale", (1, 1)),
     f(F.SFVec2f, "translation", (0, 0))])
 declare("TextureCoordinate", "texCoord", [f(F.MFVec2f, "point", ())])
+# Multitexturing: the first stage is drawn (flatten.py, tessellate.py).
+declare("MultiTexture", "texture", [
+    f(F.SFFloat, "alpha", 1.0), f(F.SFColor, "color", (1, 1, 1)), f(F.MFString, "function", ()),
+    f(F.MFString, "mode", ()), f(F.MFString, "source", ()), f(F.MFNode, "texture"),
+    f(F.SFString, "description", "")], roles={"texture"})
+declare("MultiTextureCoordinate", "texCoord", [f(F.MFNode, "texCoord")])
+declare("MultiTextureTransform", "textureTransform", [f(F.MFNode, "textureTransform")])
 declare("TextureProperties", "textureProperties", [], supported=False)
 
 # -- Geometry -------------------------------------------------------------------
@@ -263,6 +270,11 @@ declare("Background", "children", _BINDABLE + [
     f(F.MFFloat, "groundAngle", ()), f(F.MFColor, "groundColor", ()),
     f(F.MFFloat, "skyAngle", ()), f(F.MFColor, "skyColor", ((0, 0, 0),)),
     f(F.SFFloat, "transparency", 0.0)] + [f(F.MFString, n + "Url", ()) for n in (
+        "back", "bottom", "front", "left", "right", "top")], roles={"background"})
+declare("TextureBackground", "children", _BINDABLE + [
+    f(F.MFFloat, "groundAngle", ()), f(F.MFColor, "groundColor", ()),
+    f(F.MFFloat, "skyAngle", ()), f(F.MFColor, "skyColor", ((0, 0, 0),)),
+    f(F.SFFloat, "transparency", 0.0)] + [f(F.SFNode, n + "Texture") for n in (
         "back", "bottom", "front", "left", "right", "top")], roles={"background"})
 declare("Fog", "children", _BINDABLE + [
     f(F.SFColor, "color", (1, 1, 1)), f(F.SFString, "fogType", "LINEAR"),

@@ -53,6 +53,8 @@ class RenderOptions:
         reference in :mod:`x3dtrace.shade`); both give the same values
     flat_normals : face normals instead of interpolated ones (speed/accuracy studies)
     texture_mode : "modulate" (X3D 4, default) or "replace" (the X3D 3 colour tables)
+    texture_filter : "trilinear" (default) or "xite" (X_ITE's reference renders'
+        filter, for comparisons; it aliases: :mod:`x3dtrace.textures`)
     shadows : "x3d" (lights with shadows TRUE cast them), "all" or "none"
     resource_roots : folders texture files may be read from (set by :class:`Scene`)
     """
@@ -69,11 +71,14 @@ class RenderOptions:
     kernel: str = "compiled"
     flat_normals: bool = False
     texture_mode: str = "modulate"
+    texture_filter: str = "trilinear"
     shadows: str = "x3d"
     resource_roots: tuple = ()
 
     def flatten_options(self) -> FlattenOptions:
+        from .textures import FILTERS
         for name, value, allowed in (("texture_mode", self.texture_mode, ("modulate", "replace")),
+                                     ("texture_filter", self.texture_filter, FILTERS),
                                      ("shadows", self.shadows, ("x3d", "all", "none")),
                                      ("kernel", self.kernel, ("compiled", "numpy"))):
             if value not in allowed:
@@ -82,7 +87,8 @@ class RenderOptions:
                               straighten_horizon=self.straighten_horizon,
                               flat_normals=self.flat_normals,
                               resource_roots=self.resource_roots,
-                              texture_mode=self.texture_mode, shadows=self.shadows)
+                              texture_mode=self.texture_mode,
+                              texture_filter=self.texture_filter, shadows=self.shadows)
 
 
 @dataclasses.dataclass

@@ -293,14 +293,26 @@ def _child_array(node, values, field, child_field):
     return np.asarray(values.get(child, child_field), dtype=np.float64), child
 
 
+def _texcoords(node, values):
+    """(t, 2) float64 explicit texture coordinates of a geometry node, or None.
+
+    A MultiTextureCoordinate gives its first stage; a TextureCoordinateGenerator
+    (not modelled) gives None, the default mapping."""
+    child = values.get(node, "texCoord")
+    if child is not None and child.type_name == "MultiTextureCoordinate":
+        stages = values.get(child, "texCoord")
+        child = stages[0] if stages else None
+    if child is None or child.type_name != "TextureCoordinate":
+        return None
+    return np.asarray(values.get(child, "point"), dtype=np.float64)
+
+
 def _common(node, values):
     """Keyword arguments shared by every mesh builder of :mod:`meshes`."""
     get = values.get
     colors, _ = _child_array(node, values, "color", "color")
     normals, _ = _child_array(node, values, "normal", "vector")
-    texcoords, _ = _child_array(node, values, "texCoord", "point")
-    if texcoords is not None and get(node, "texCoord").type_name != "TextureCoordinate":
-        texcoords = None
+    texcoords = _texcoords(node, values)
     return dict(ccw=get(node, "ccw"), solid=get(node, "solid"), normals=normals,
                 normal_per_vertex=get(node, "normalPerVertex"), colors=colors,
                 color_per_vertex=get(node, "colorPerVertex"), texcoords=texcoords)

@@ -8,7 +8,8 @@ texels and linear between mip levels (trilinear): the level comes from the
 hit's footprint in texels, taken from ray differentials by the caller, so a
 texture seen from afar is averaged instead of aliased (the moiré scene).
 
-A second filter, ``"xite"`` (:func:`use_filter`), reproduces what X_ITE 15 shows
+A second filter, ``"xite"`` (``RenderOptions(texture_filter="xite")``,
+``--texture-filter xite``), reproduces what X_ITE 15 shows
 in Chromium with its default TextureQuality MEDIUM (minificationFilter
 NEAREST_PIXEL_AVG_MIPMAP = GL ``NEAREST_MIPMAP_LINEAR``, magnification
 ``LINEAR``) on the SwiftShader GPU its reference renders were made with: mip
@@ -21,7 +22,6 @@ far end shows whole stripes), so it is not the default.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import functools
 import math
@@ -41,26 +41,6 @@ _MISSING = np.kron(np.array([[1, 0], [0, 1]], float), np.ones((4, 4)))[:, :, Non
 
 #: Texture filters: "trilinear" (the default) and "xite" (see the module docstring).
 FILTERS = ("trilinear", "xite")
-_filter = "trilinear"
-
-
-def texture_filter() -> str:
-    """The filter texture lookups use now (one of :data:`FILTERS`)."""
-    return _filter
-
-
-@contextlib.contextmanager
-def use_filter(name: str):
-    """Use filter ``name`` for every lookup inside the ``with`` block (process-wide:
-    render threads see it; cluster workers do not)."""
-    global _filter
-    if name not in FILTERS:
-        raise ValueError(f"unknown texture filter {name!r} (one of {', '.join(FILTERS)})")
-    previous, _filter = _filter, name
-    try:
-        yield
-    finally:
-        _filter = previous
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -95,18 +75,19 @@ class Texture:
             level.flags.writeable = False
         return Texture(tuple(levels), bool(repeat_s), bool(repeat_t), label)
 
-    def sample(self, st: np.ndarray, footprint: np.ndarray | None = None) -> np.ndarray:
+    def sample(self, st: np.ndarray, footprint: np.ndarray | None = None,
+               filter: str = "trilinear") -> np.ndarray:
         """(k, c) float64 filtered values at texture coordinates ``st`` (k, 2).
 
         footprint : (k,) size of the hit's pixel in texture-coordinate units
-        (None: the finest level, plain bilinear).  The filter is
-        :func:`texture_filter`'s.
+            (None: the finest level, plain bilinear)
+        filter : one of :data:`FILTERS` (module docstring)
         """
         if footprint is None:
             return _bilinear(self.levels[0], st, self.repeat_s, self.repeat_t)
         h, w = self.levels[0].shape[:2]
         texels = np.maximum(footprint * max(h, w), 1e-12)
-        if _filter == "xite":
+        if filter == "xite":
             return self._sample_xite(st, np.log2(texels))
         lod = np.clip(np.log2(texels), 0.0, len(self.levels) - 1)
         low = np.floor(lod).astype(np.int64)
@@ -300,7 +281,7 @@ def pixel_texture_image(image) -> np.ndarray:
     return channels.reshape(h, w, c).astype(np.float64) / 255.0
 
 
-def resolve_texture_url(urls, base: Path, roots, loc, label) -> Path | None:
+def resolve_texture_url(urls, base: Path, roots, loc, label, field: str = "url") -> Path | None:
     """The first of ``urls`` that is a local file under one of ``roots`` (else None,
     with a warning); the URL rules are :mod:`x3dtrace.urls`'."""
     resolved_roots = [Path(root).resolve() for root in roots]
@@ -313,7 +294,7 @@ def resolve_texture_url(urls, base: Path, roots, loc, label) -> Path | None:
             return target
         tried.append(url)
     warn(f"texture not found (tried {', '.join(map(repr, tried)) or 'nothing'}); "
-         "shown as a magenta checker", loc, label, "url")
+         "shown as a magenta checker", loc, label, field)
     return None
 
 

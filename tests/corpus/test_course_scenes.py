@@ -13,7 +13,6 @@ import pytest
 
 import x3dtrace
 from x3dtrace.compare import compare_scene
-from x3dtrace.textures import use_filter
 from tests.conftest import COURSE, requires_shared
 
 pytestmark = [requires_shared, pytest.mark.corpus]
@@ -95,10 +94,11 @@ def test_textured_and_transparent_match_xite(name):
 @pytest.mark.parametrize("name", TEXTURED)
 def test_textured_and_transparent_match_xite_with_its_filter(name):
     """Issue 4's criterion (97 % within 4 levels) with the references' own texture filter."""
-    with warnings.catch_warnings(), use_filter("xite"):
+    with warnings.catch_warnings():
         warnings.simplefilter("ignore", x3dtrace.X3DWarning)
         scene = x3dtrace.load(COURSE / "3D" / name)
         for t, ref in _references(name):
-            cmp = compare_scene(scene, ref, time=t, tolerance=4, straighten_horizon=True)
+            cmp = compare_scene(scene, ref, time=t, tolerance=4, straighten_horizon=True,
+                                texture_filter="xite")
             assert cmp.flat.pixels > 0
             assert cmp.flat.fraction_within >= XITE_FILTER_FLOOR.get(name, 0.995), (t, cmp.flat)

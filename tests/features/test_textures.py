@@ -7,7 +7,7 @@ from PIL import Image
 
 import x3dtrace
 from x3dtrace import X3DError, X3DWarning
-from x3dtrace.textures import Texture, pixel_texture_image, texture_filter, use_filter
+from x3dtrace.textures import Texture, pixel_texture_image
 from tests.conftest import x3d
 
 
@@ -115,8 +115,8 @@ def test_xite_filter_decimates_mip_levels():
 
 
 def test_xite_filter_is_nearest_mipmap_linear():
-    """use_filter("xite"): GL NEAREST_MIPMAP_LINEAR on the decimated levels, bilinear
-    (LINEAR magnification) where λ ≤ 0; the default filter comes back after the block."""
+    """filter "xite": GL NEAREST_MIPMAP_LINEAR on the decimated levels, bilinear
+    (LINEAR magnification) where λ ≤ 0; an unknown filter name is refused."""
     rng = np.random.default_rng(3)
     image = rng.uniform(size=(16, 16, 3))
     texture = Texture.from_array(image)
@@ -124,17 +124,14 @@ def test_xite_filter_is_nearest_mipmap_linear():
     x, y = np.floor(st[:, 0] * 16).astype(int), np.floor(st[:, 1] * 16).astype(int)
     level1 = image[0::2, 1::2]
     expected = 0.75 * image[y, x] + 0.25 * level1[y // 2, x // 2]     # λ = 0.25
-    assert texture_filter() == "trilinear"
-    with use_filter("xite"):
-        assert texture_filter() == "xite"
-        got = texture.sample(st, np.full(200, 2 ** 0.25 / 16))
-        magnified = texture.sample(st, np.full(200, 0.5 / 16))         # λ = −1
-    assert texture_filter() == "trilinear"
+    got = texture.sample(st, np.full(200, 2 ** 0.25 / 16), "xite")
+    magnified = texture.sample(st, np.full(200, 0.5 / 16), "xite")         # λ = −1
     assert_allclose(got, expected, atol=1e-12)
     assert_allclose(magnified, texture.sample(st, None), atol=1e-12)
-    with pytest.raises(ValueError, match="unknown texture filter 'box'"):
-        with use_filter("box"):
-            pass
+    assert not np.allclose(texture.sample(st, np.full(200, 2 ** 0.25 / 16)), expected)
+    scene = x3dtrace.loads(quad_scene('<PixelTexture image="1 1 1 0xFF"/>'))
+    with pytest.raises(X3DError, match="texture_filter must be one of trilinear, xite, not 'box'"):
+        scene.render(8, 8, texture_filter="box")
 
 
 def test_missing_texture_warns_and_shows_fallback(tmp_path):

@@ -74,7 +74,7 @@ def run(args) -> int:
         cmp = compare_scene(scene, b_path, time=args.time, tolerance=args.tolerance,
                             viewpoint=args.viewpoint, tessellation=args.tessellation,
                             threads=args.threads, straighten_horizon=args.straighten_horizon,
-                            seed_splines=args.seed_splines)
+                            seed_splines=args.seed_splines, texture_filter=args.texture_filter)
         ours, judged = cmp.rendered, (cmp.flat if args.region == "flat" else cmp.whole)
         report.update(time=args.time, whole=_errors_dict(cmp.whole), flat=_errors_dict(cmp.flat),
                       curved=_errors_dict(cmp.curved), coverage_mismatch=cmp.coverage_mismatch)
@@ -138,6 +138,8 @@ def add_parser(sub) -> None:
                    help="remove the viewpoint's roll, as the X_ITE browser does")
     g.add_argument("--tessellation", type=positive_int,
                    help="fixed segments around Sphere/Cone/Cylinder")
+    g.add_argument("--texture-filter", choices=("trilinear", "xite"), default="trilinear",
+                   help="trilinear (default) or X_ITE's reference filter (it aliases)")
     g.add_argument("--seed-splines", action="store_true",
                    help="spline interpolators in the course seed's simplified form")
     g.add_argument("--allow-outside", action="append", default=[], metavar="DIR",

@@ -50,13 +50,18 @@ def add_scene_options(p: argparse.ArgumentParser, spp_default: int = 4,
                         "(x3d, default), every light, or none")
     p.add_argument("--texture-mode", choices=("modulate", "replace"), default="modulate",
                    help="texture × colour (X3D 4, default) or the X3D 3 replace tables")
+    p.add_argument("--texture-filter", choices=("trilinear", "xite"), default="trilinear",
+                   help="trilinear mip-mapping (default) or the filter of X_ITE's reference "
+                        "renders (point-decimated mip levels, GL NEAREST_MIPMAP_LINEAR; it "
+                        "aliases), for comparing with them")
 
 
 def render_kwargs(args) -> dict:
     """RenderOptions keywords from the parsed shared options."""
     return dict(viewpoint=args.viewpoint, tessellation=args.tessellation, threads=args.threads,
                 straighten_horizon=args.straighten_horizon, seed_splines=args.seed_splines,
-                shadows=args.shadows, texture_mode=args.texture_mode)
+                shadows=args.shadows, texture_mode=args.texture_mode,
+                texture_filter=args.texture_filter)
 
 
 def load_scene(args):
