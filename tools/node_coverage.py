@@ -3,14 +3,14 @@
 
     python tools/node_coverage.py DIR_OR_FILE... [--size 64x48] [--json] [--quiet]
 
-Each ``.x3d`` file (and ``.x3dv``/``.wrl``, which fail until the classic
-encodings are read) is loaded and rendered at a small size, one sample per
+Each ``.x3d``, ``.x3dv`` and ``.wrl`` file (gzipped too: ``.x3dz``, ``.x3dvz``,
+``.wrz``, ``*.gz``) is loaded and rendered at a small size, one sample per
 pixel, at t = 0.  Per file one line:
 
 * ``rendered``: no warning about an unsupported or unknown node (other
   warnings, e.g. about field values, are counted in brackets);
 * ``warned``: rendered, but some node types were not rendered yet or are
-  unknown; they are listed by name (PROTO/Script elements count as unknown);
+  unknown; they are listed by name;
 * ``failed``: the file could not be loaded or rendered; the reason, one line.
 
 The closing summary gives the share of files that rendered with no
@@ -33,7 +33,7 @@ from pathlib import Path
 import x3dtrace
 from x3dtrace.errors import X3DWarning
 
-EXTENSIONS = (".x3d", ".x3dv", ".wrl")
+EXTENSIONS = (".x3d", ".x3dv", ".wrl", ".x3dz", ".x3dvz", ".wrz", ".gz")
 
 #: Warning texts (from parse.py and flatten.py) that mean "this node type is not handled".
 _NODE_WARNINGS = [
@@ -41,7 +41,6 @@ _NODE_WARNINGS = [
     ("unsupported", re.compile(r"(\w+) is not rendered; the shape is drawn untextured")),
     ("unsupported", re.compile(r"(\w+) is not a geometry node; shape skipped")),
     ("unknown", re.compile(r"unknown node: <(\w+)> ignored")),
-    ("unknown", re.compile(r"is not implemented: <(\w+)> ignored")),
     ("unknown", re.compile(r"unknown element <(\w+)> under <X3D>")),
 ]
 

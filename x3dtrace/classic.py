@@ -28,7 +28,7 @@ from .nodes import REGISTRY
 #: Deepest node nesting read (the XML loader's limit, parse.MAX_NESTING).
 MAX_NESTING = 256
 
-SUFFIXES = (".x3dv", ".wrl")
+SUFFIXES = (".x3dv", ".wrl", ".x3dvz", ".wrz")
 
 _HEADER_X3D = re.compile(r"#X3D V(\d+)\.(\d+) utf8(?:\s|$)")
 _HEADER_VRML = re.compile(r"#VRML V2\.0 utf8(?:\s|$)")
@@ -211,11 +211,21 @@ class _Parser:
             return True
         if value in ("IMPORT", "EXPORT"):
             self.next()
-            words = [self.word("a name")[0] for _ in range(3 if value == "IMPORT" else 1)]
-            if self.peek()[1] == "AS" and value == "EXPORT":
+            first = self.word("a name")[0]
+            alias = None
+            if self.peek()[1] == "AS":
                 self.next()
-                words.append(self.word("a name after AS")[0])
-            self.element(parent, value, line)       # the loader says it is not supported
+                alias = self.word("a name after AS")[0]
+            if value == "EXPORT":
+                attrs = dict(localDEF=first)
+            else:
+                inline_def, _, imported = first.partition(".")
+                if not imported:
+                    raise self.error(f"IMPORT needs InlineName.ExportedName, not {first!r}", line)
+                attrs = dict(inlineDEF=inline_def, importedDEF=imported)
+            if alias is not None:
+                attrs["AS"] = alias
+            self.element(parent, value, line, **attrs)
             return True
         return False
 

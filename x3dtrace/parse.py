@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import zlib
 import xml.parsers.expat as expat
 from pathlib import Path
 
@@ -46,10 +47,6 @@ class LoadOptions:
 
 _IGNORED_ATTRIBUTES = {"DEF", "USE", "containerField", "class", "id", "style"}
 _HEAD_ELEMENTS = {"head", "meta", "component", "unit", "Scene"}
-# Nodes of later issues that the loader recognises by name to say so precisely.
-_PROTO_ELEMENTS = {"ProtoDeclare", "ExternProtoDeclare", "ProtoInstance", "IS", "connect",
-                   "fieldValue", "field", "ProtoInterface", "ProtoBody",
-                   "IMPORT", "EXPORT"}
 
 
 #: Deepest element nesting read, counted across Inline files (libxml2's own default;
@@ -139,6 +136,7 @@ class _FileScope:
     route_elements: list = dataclasses.field(default_factory=list)
     protos: dict = dataclasses.field(default_factory=dict)   # name → proto.ProtoDecl
     instance: object = None     # the proto.Instance whose body this scope builds
+    exports: dict = dataclasses.field(default_factory=dict)  # EXPORT AS name → Node
 
 
 class _Loader:
@@ -147,6 +145,8 @@ class _Loader:
         self.allowed = [root_dir.resolve()] + [Path(p).resolve() for p in options.allow_outside]
         self.routes: list[Route] = []
         self.unsupported_seen: set[tuple[str, str]] = set()
+        self.inline_exports: dict[int, dict] = {}    # Inline node serial → its file's EXPORTs
+        self.last_exports: dict = {}                 # EXPORTs of the file loaded last
         self.nesting = 0
 
     # -- files -------------------------------------------------------------
@@ -161,9 +161,10 @@ class _Loader:
             raise X3DError(f"{path} is {size} bytes, over the limit of "
                            f"{self.options.max_file_bytes}", loc, label, field)
         try:
-            return path.read_bytes()
+            data = path.read_bytes()
         except OSError as exc:
             raise X3DError(f"cannot read {path}: {exc.strerror}", loc, label, field) from None
+        return gunzip(data, self.options.max_file_bytes, str(path), loc, label, field)
 
     def parse_document(self, data: bytes, path: str):
         if classic.is_classic(data, path):       # .x3dv / .wrl: the same element tree
@@ -212,6 +213,7 @@ class _Loader:
             if node is not None:
                 roots.append(node)
         self.resolve_routes(scope)
+        self.last_exports = scope.exports
         return tuple(roots), scope.version
 
     # -- elements ------------------------------------------------------------
@@ -235,13 +237,14 @@ class _Loader:
             return None
         if name in _HEAD_ELEMENTS:
             return None
+        if name in ("IMPORT", "EXPORT"):
+            self.import_export(name, elem, scope, loc)
+            return None
         if name in proto.ELEMENTS:
             return proto.element(self, elem, scope, depth, stack)
         node_type = REGISTRY.get(name)
         if node_type is None:
-            what = "IMPORT/EXPORT support is not implemented" if name in _PROTO_ELEMENTS \
-                else "unknown node"
-            warn(f"{what}: <{name}> ignored", loc, name)
+            warn(f"unknown node: <{name}> ignored", loc, name)
             return None
         use = elem.get("USE")
         if use is not None:
@@ -325,22 +328,51 @@ class _Loader:
                     warn(f"{len(nodes)} nodes given for single-node field; the first is used",
                          loc, label, field_name)
                 values[field_name] = nodes[0]
+        exports = {}
         if "inline" in node_type.roles and values.get("load", True):
+            self.last_exports = {}
             values["children"] = self.inline(values.get("url", ()), scope, loc, label, depth,
                                              stack)
+            exports = self.last_exports
         node = Node(node_type, values, def_name, loc, scope.version)
+        if exports:
+            self.inline_exports[node.serial] = exports
         if scope.instance is not None:
             proto.connect(self, elem, node, scope)
         if def_name:
             scope.defs[def_name] = node
         return node
 
+    # -- IMPORT / EXPORT (ISO/IEC 19775-1 4.4.6) ------------------------------------
+    def import_export(self, name: str, elem, scope: _FileScope, loc: FileLoc) -> None:
+        """EXPORT offers a DEF node of an Inline file to the file inlining it; IMPORT
+        gives an exported node a DEF name there (for ROUTEs)."""
+        if name == "EXPORT":
+            local = elem.get("localDEF")
+            node = scope.defs.get(local or "")
+            if node is None:
+                raise X3DError(f"EXPORT localDEF {local!r} names no DEF before it in this file",
+                               loc, "EXPORT", "localDEF")
+            scope.exports[elem.get("AS") or local] = node
+            return
+        inline_def, imported = elem.get("inlineDEF"), elem.get("importedDEF")
+        inline = scope.defs.get(inline_def or "")
+        if inline is None or "inline" not in inline.type.roles:
+            raise X3DError(f"IMPORT inlineDEF {inline_def!r} names no Inline DEF before it",
+                           loc, "IMPORT", "inlineDEF")
+        node = self.inline_exports.get(inline.serial, {}).get(imported or "")
+        if node is None:
+            warn(f"{inline.label()} exports no {imported!r} (or was not loaded); IMPORT ignored",
+                 loc, "IMPORT", "importedDEF")
+            return
+        scope.defs[elem.get("AS") or imported] = node
+
     # -- Inline ----------------------------------------------------------------
     def inline(self, urls, scope: _FileScope, loc: FileLoc, label: str, depth: int, stack):
         if depth + 1 > self.options.max_inline_depth:
             raise X3DError(f"Inline files nest deeper than {self.options.max_inline_depth}", loc,
                            label, "url")
-        base = Path(scope.path).parent
+        base = self.base_of(scope)
         tried = []
         for url in urls:
             target = self.resolve_url(url, base, loc, label)
@@ -358,6 +390,11 @@ class _Loader:
             warn(f"no Inline file found (tried {', '.join(map(repr, tried)) or 'nothing'})",
                  loc, label, "url")
         return ()
+
+    def base_of(self, scope: _FileScope) -> Path:
+        """The folder relative URLs in ``scope``'s file resolve against (a string
+        scene's: the ``base_dir`` it was loaded with)."""
+        return self.allowed[0] if scope.path == "<string>" else Path(scope.path).parent
 
     def resolve_url(self, url: str, base: Path, loc: FileLoc, label: str) -> Path | None:
         """A local file URL resolved against ``base``, or None (with a warning)."""
@@ -442,6 +479,24 @@ def _is_file(path: Path) -> bool:
         return False
 
 
+def gunzip(data: bytes, limit: int, path: str, loc=None, label=None, field=None) -> bytes:
+    """``data`` itself, or decompressed if it is gzip (``.x3dz``, ``.x3dvz``, ``.wrz``,
+    ``.wrl.gz``), never more than ``limit`` bytes: a decompression bomb is an error."""
+    if not data.startswith(b"\x1f\x8b"):
+        return data
+    inflate = zlib.decompressobj(16 + zlib.MAX_WBITS)
+    try:
+        out = inflate.decompress(data, limit + 1)
+    except zlib.error as exc:
+        raise X3DError(f"{Path(path).name} is not valid gzip: {exc}", loc, label, field) from None
+    if len(out) > limit:
+        raise X3DError(f"{Path(path).name} decompresses to more than {limit} bytes, the limit",
+                       loc, label, field)
+    if not inflate.eof:
+        raise X3DError(f"{Path(path).name} is a truncated gzip file", loc, label, field)
+    return out
+
+
 def _short(text: str, limit: int = 40) -> str:
     text = " ".join(text.split())
     return repr(text if len(text) <= limit else text[:limit] + "…")
@@ -463,6 +518,7 @@ def load_string(text: str | bytes, path: str = "<string>", base_dir: str | os.Pa
     if len(data) > options.max_file_bytes:
         raise X3DError(f"the scene is {len(data)} bytes, over the limit of "
                        f"{options.max_file_bytes}", FileLoc(path))
+    data = gunzip(data, options.max_file_bytes, path)
     base = Path(base_dir).resolve()
     loader = _Loader(options, base)
     roots, version = loader.load_bytes(data, str(base / path) if path != "<string>" else path,

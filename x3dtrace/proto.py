@@ -230,7 +230,7 @@ def extern(loader, elem, scope, depth, stack) -> None:
         raise X3DError(f"bad url: {exc}", loc, label, "url") from None
     declared = [interface_field(c, scope, f"ExternProtoDeclare {name!r}", with_values=False) for c in elem
                 if _local(c) == "field"]
-    base = Path(scope.path).parent
+    base = loader.base_of(scope)
     for url in urls:
         file_part, _, wanted = url.partition("#")
         if not file_part:                          # "#Name": a prototype of this file

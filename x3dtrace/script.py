@@ -145,7 +145,7 @@ def _source(loader, elem, scope, label: str) -> Source | None:
                 return Source(text, scope.path, line)
             tried.append(stripped)
             continue
-        target = loader.resolve_url(stripped, Path(scope.path).parent, loc, label)
+        target = loader.resolve_url(stripped, loader.base_of(scope), loc, label)
         if target is None or not target.is_file():
             tried.append(stripped)
             continue

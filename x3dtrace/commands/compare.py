@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .options import positive_int
 
-SCENE_SUFFIXES = (".x3d", ".x3dv", ".wrl")
+SCENE_SUFFIXES = (".x3d", ".x3dv", ".wrl", ".x3dz", ".x3dvz", ".wrz", ".gz")
 
 
 def _levels(text: str) -> int:
