@@ -91,12 +91,6 @@ def shade_surface(frame: FrameScene, tables: ShadingTables, s,
 def _normal_at(i, t, dx, dy, dz, u, v, ng, normals, two_sided):  # pragma: no cover
     """Unit shading normal of hit i on triangle t: barycentric blend of the corner
     normals (fallback: the geometric normal), turned to the viewer if two-sided."""
-    gx, gy, gz = ng[i, 0], ng[i, 1], ng[i, 2]
-    g_len = math.sqrt(gx * gx + gy * gy + gz * gz)
-    if g_len > 0.0 and g_len < math.inf:
-        gx, gy, gz = gx / g_len, gy / g_len, gz / g_len
-    else:
-        gx, gy, gz = -dx, -dy, -dz
     back = ng[i, 0] * dx + ng[i, 1] * dy + ng[i, 2] * dz > 0.0
     w0 = 1.0 - u[i] - v[i]
     w1 = u[i]
@@ -107,8 +101,13 @@ def _normal_at(i, t, dx, dy, dz, u, v, ng, normals, two_sided):  # pragma: no co
     n_len = math.sqrt(nx * nx + ny * ny + nz * nz)
     if n_len > 0.0 and n_len < math.inf:
         nx, ny, nz = nx / n_len, ny / n_len, nz / n_len
-    else:
-        nx, ny, nz = gx, gy, gz
+    else:       # the unit geometric normal (rarely needed: computed only here)
+        gx, gy, gz = ng[i, 0], ng[i, 1], ng[i, 2]
+        g_len = math.sqrt(gx * gx + gy * gy + gz * gz)
+        if g_len > 0.0 and g_len < math.inf:
+            nx, ny, nz = gx / g_len, gy / g_len, gz / g_len
+        else:
+            nx, ny, nz = -dx, -dy, -dz
     if back and two_sided:
         nx, ny, nz = -nx, -ny, -nz
     return nx, ny, nz
@@ -158,9 +157,10 @@ def _light_sum(s, nx, ny, nz, vx, vy, vz, px, py, pz, odr, odg, odb, osr, osg, o
     r = 0.0
     g = 0.0
     b = 0.0
+    # No ``continue`` in this loop: with early exits numba keeps an incref/decref of
+    # every table array around the inlined loop, per hit (atomic, ~40% of the kernel).
     for j in range(lk.shape[0]):
-        if not scope[s, j]:
-            continue
+        on = scope[s, j]
         factor = 1.0
         if lk[j] == 0:
             lx, ly, lz = -lf[j, _DIRECTION], -lf[j, _DIRECTION + 1], -lf[j, _DIRECTION + 2]
@@ -181,31 +181,31 @@ def _light_sum(s, nx, ny, nz, vx, vy, vz, px, py, pz, odr, odg, odb, osr, osg, o
             qy = lf[j, m + 4] * px + lf[j, m + 5] * py + lf[j, m + 6] * pz + lf[j, m + 7] - lf[j, _LOCAL + 1]
             qz = lf[j, m + 8] * px + lf[j, m + 9] * py + lf[j, m + 10] * pz + lf[j, m + 11] - lf[j, _LOCAL + 2]
             dl = math.sqrt(qx * qx + qy * qy + qz * qz)
-            if dl > lf[j, _RADIUS]:
-                continue
+            on = on & (not dl > lf[j, _RADIUS])
             factor = 1.0 / max(lf[j, _ATTEN] + lf[j, _ATTEN + 1] * dl + lf[j, _ATTEN + 2] * dl * dl, 1.0)
             if lk[j] == 2:
                 c = -(lx * lf[j, _DIRECTION] + ly * lf[j, _DIRECTION + 1] + lz * lf[j, _DIRECTION + 2])
                 angle = math.acos(min(1.0, max(-1.0, c)))
-                if angle >= lf[j, _CUTOFF]:
-                    continue
-                if angle > lf[j, _BEAM]:
+                on = on & (not angle >= lf[j, _CUTOFF])
+                if on & (angle > lf[j, _BEAM]):
                     factor *= (angle - lf[j, _CUTOFF]) / (lf[j, _BEAM] - lf[j, _CUTOFF])
-        n_dot_l = max(nx * lx + ny * ly + nz * lz, 0.0)
-        hx, hy, hz = lx + vx, ly + vy, lz + vz
-        h_len = math.sqrt(hx * hx + hy * hy + hz * hz)
-        n_dot_h = max((nx * hx + ny * hy + nz * hz) / h_len, 0.0) if h_len > 0.0 else 0.0
-        spec = n_dot_h ** exponent                  # 0 ** 0 == 1
-        kd = lf[j, _INTENSITY] * n_dot_l
-        ks = lf[j, _INTENSITY] * spec
-        if vis.shape[0] > 0 and lf[j, _SHADOW] > 0.0:
-            share = 1.0 - lf[j, _SHADOW] * (1.0 - vis[i, j])
-            kd *= share
-            ks *= share
-        ia = lf[j, _AMBIENT]
-        r += factor * lf[j, _COLOR] * (ia * odr * oar + kd * odr + ks * osr)
-        g += factor * lf[j, _COLOR + 1] * (ia * odg * oag + kd * odg + ks * osg)
-        b += factor * lf[j, _COLOR + 2] * (ia * odb * oab + kd * odb + ks * osb)
+        if on:
+            n_dot_l = max(nx * lx + ny * ly + nz * lz, 0.0)
+            hx, hy, hz = lx + vx, ly + vy, lz + vz
+            h_len = math.sqrt(hx * hx + hy * hy + hz * hz)
+            n_dot_h = max((nx * hx + ny * hy + nz * hz) / h_len, 0.0) if h_len > 0.0 else 0.0
+            # 0 ** 0 == 1; a black specular colour needs no power (ks·0 adds exactly 0)
+            spec = n_dot_h ** exponent if osr != 0.0 or osg != 0.0 or osb != 0.0 else 0.0
+            kd = lf[j, _INTENSITY] * n_dot_l
+            ks = lf[j, _INTENSITY] * spec
+            if vis.shape[0] > 0 and lf[j, _SHADOW] > 0.0:
+                share = 1.0 - lf[j, _SHADOW] * (1.0 - vis[i, j])
+                kd *= share
+                ks *= share
+            ia = lf[j, _AMBIENT]
+            r += factor * lf[j, _COLOR] * (ia * odr * oar + kd * odr + ks * osr)
+            g += factor * lf[j, _COLOR + 1] * (ia * odg * oag + kd * odg + ks * osg)
+            b += factor * lf[j, _COLOR + 2] * (ia * odb * oab + kd * odb + ks * osb)
     return r, g, b
 
 
