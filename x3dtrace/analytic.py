@@ -379,7 +379,8 @@ def _surface(frame, points, normals, unit, shape) -> Surface:
                   emissive=mat.emissive[shape], shininess=mat.shininess[shape],
                   alpha=np.clip(1.0 - mat.transparency[shape], 0.0, 1.0),
                   ambient=np.repeat(ambient[:, None], 3, axis=1) if ambient.ndim == 1 else ambient,
-                  occlusion=np.ones(m))
+                  occlusion=np.ones(m), physical=mat.physical[shape],
+                  metallic=mat.metallic[shape], roughness=mat.roughness[shape])
     return Surface(**{k: v for k, v in values.items() if k in fields})
 
 

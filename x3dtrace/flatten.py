@@ -55,7 +55,8 @@ class Light:
 
 #: Texture slots of a shape (X3D 4 Material fields; Appearance.texture is the
 #: diffuse one).  Materials.texture holds a texture index per slot, −1 for none.
-SLOTS = ("diffuse", "emissive", "specular", "shininess", "ambient", "occlusion")
+SLOTS = ("diffuse", "emissive", "specular", "shininess", "ambient", "occlusion",
+         "metallicRoughness")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,6 +69,8 @@ class Materials:
     rgba : the shape's Color node is a ColorRGBA (its alpha counts)
     translucent : the shape may have alpha < 1 somewhere (transparency,
         ColorRGBA or a texture with alpha): rays continue through it
+    physical : PhysicalMaterial (glTF metallic-roughness, :mod:`x3dtrace.shade`);
+        its ``diffuse`` is baseColor, and ``metallic``, ``roughness`` apply
     """
 
     diffuse: np.ndarray
@@ -84,6 +87,9 @@ class Materials:
     rgba: np.ndarray
     translucent: np.ndarray
     cast_shadow: np.ndarray
+    physical: np.ndarray
+    metallic: np.ndarray
+    roughness: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -531,7 +537,8 @@ def _appearance(shape: Node, values: FieldValues, table: _TextureTable) -> dict:
     texture = values.get(appearance, "texture") if appearance is not None else None
     slots = [-1] * len(SLOTS)
     row = dict(diffuse=_WHITE, specular=np.zeros(3), emissive=np.zeros(3), ambient=0.0,
-               shininess=0.0, transparency=0.0, lit=False, occlusion_strength=1.0)
+               shininess=0.0, transparency=0.0, lit=False, occlusion_strength=1.0,
+               physical=False, metallic=0.0, roughness=0.0)
     if material is not None:
         get = lambda f: values.get(material, f)  # noqa: E731
         kind = material.type_name
@@ -552,9 +559,25 @@ def _appearance(shape: Node, values: FieldValues, table: _TextureTable) -> dict:
                        transparency=float(get("transparency")), lit=True,
                        occlusion_strength=float(get("occlusionStrength")))
             for k, slot in enumerate(SLOTS):
-                slots[k] = table.add(get(f"{slot}Texture"))
+                if slot != "metallicRoughness":            # PhysicalMaterial's only
+                    slots[k] = table.add(get(f"{slot}Texture"))
+        elif kind == "PhysicalMaterial":
+            for field in ("metallic", "roughness", "transparency", "occlusionStrength"):
+                value = float(get(field))
+                if not 0.0 <= value <= 1.0:
+                    raise X3DError(f"must be in [0, 1], got {value:g}", material.loc,
+                                   material.label(), field)
+            row.update(diffuse=np.asarray(get("baseColor"), float),
+                       emissive=np.asarray(get("emissiveColor"), float),
+                       transparency=float(get("transparency")), lit=True, physical=True,
+                       metallic=float(get("metallic")), roughness=float(get("roughness")),
+                       occlusion_strength=float(get("occlusionStrength")))
+            for slot, field in (("diffuse", "baseTexture"), ("emissive", "emissiveTexture"),
+                                ("occlusion", "occlusionTexture"),
+                                ("metallicRoughness", "metallicRoughnessTexture")):
+                slots[SLOTS.index(slot)] = table.add(get(field))
         else:
-            # Accepted but not modelled (PhysicalMaterial, TwoSidedMaterial): default Material.
+            # Accepted but not modelled (TwoSidedMaterial): the default Material.
             row.update(diffuse=_WHITE * 0.8, ambient=0.2, shininess=0.2, lit=True)
     if texture is not None and slots[0] < 0:
         slots[0] = table.add(texture)
@@ -862,7 +885,8 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
         column("ambient", float), column("shininess", float), column("transparency", float),
         column("lit", bool), column("solid", bool), column("has_color", bool),
         column("texture", np.int64, len(SLOTS)), column("occlusion_strength", float),
-        column("rgba", bool), column("translucent", bool), column("cast_shadow", bool))
+        column("rgba", bool), column("translucent", bool), column("cast_shadow", bool),
+        column("physical", bool), column("metallic", float), column("roughness", float))
     scope = np.zeros((n, len(lights)), bool)
     scope[:, np.array(is_global, bool)] = True
     for index, inst in enumerate(instances):

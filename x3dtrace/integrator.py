@@ -26,7 +26,7 @@ from .flatten import FrameScene
 from .kernels import (ShadingTables, shade_opaque, shade_primary, shade_surface,
                       shading_normals as fast_normals)
 from .materials import Differentials, alpha_at, surface
-from .shade import apply_fog, shade
+from .shade import apply_fog, shade, shade_physical_into
 
 #: Relative offset of a restarted ray from the surface it leaves (× distance to the eye).
 OFFSET = 4e-6
@@ -278,6 +278,7 @@ def opaque_and_plain(frame: FrameScene) -> bool:
     per ray, shaded from per-shape values alone (the compiled fast path)."""
     mat = frame.materials
     return (not mat.translucent.any() and not (mat.texture >= 0).any() and frame.fog is None
+            and not mat.physical.any()
             and not any(light.shadows for light in frame.lights))
 
 
@@ -350,8 +351,8 @@ def _shade_hits(frame, accel, tables, ray, d, points, tri, u, v, ng, origins, di
     s = surface(frame, points, unit, tri, u, v, ng, normals=normals, origins=ray_origins,
                 raw_directions=d, diff=diff)
     visibility = shadow_visibility(frame, accel, points, ng, unit, s.shape, max_layers)
-    c = shade_surface(frame, tables, s, visibility) if tables is not None \
-        else shade(frame, s, visibility)
+    c = shade_physical_into(frame, s, shade_surface(frame, tables, s, visibility),
+                            visibility) if tables is not None else shade(frame, s, visibility)
     return apply_fog(frame, c, points), s.alpha
 
 

@@ -12,6 +12,12 @@ or replace (X3D 3 tables, ``texture_mode="replace"``):
 
 and X3D 4 Material textures multiply their factors (emissive, specular,
 shininess by the texture's alpha or intensity, ambient, occlusion).
+
+PhysicalMaterial (glTF 2.0 channels): baseTexture and emissiveTexture are
+decoded from sRGB to linear and multiply baseColor and emissiveColor;
+metallicRoughnessTexture's blue channel multiplies metallic and its green
+channel roughness; occlusionTexture's red channel is kept (it weighs
+image-based light only, which x3dtrace has none of).
 """
 
 from __future__ import annotations
@@ -21,9 +27,11 @@ import dataclasses
 import numpy as np
 
 from . import transforms as tf
+from .colorspace import srgb_to_linear
 from .flatten import SLOTS, FrameScene
 
-DIFFUSE, EMISSIVE, SPECULAR, SHININESS, AMBIENT, OCCLUSION = range(len(SLOTS))
+DIFFUSE, EMISSIVE, SPECULAR, SHININESS, AMBIENT, OCCLUSION, METALLIC_ROUGHNESS = \
+    range(len(SLOTS))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,6 +56,8 @@ class Surface:
     shape : (m,) int64; lit : (m,) bool
     diffuse (OD), specular (OS), emissive (OE), ambient (Oa, per channel once an
     ambient texture applies); shininess, alpha, occlusion (multiplies the lit sum) : (m,)
+    physical : (m,) bool, PhysicalMaterial points: ``diffuse`` is the linear base
+    colour, ``emissive`` linear; metallic, roughness : (m,) (0 elsewhere)
     """
 
     points: np.ndarray
@@ -62,6 +72,9 @@ class Surface:
     shininess: np.ndarray
     alpha: np.ndarray
     occlusion: np.ndarray
+    physical: np.ndarray
+    metallic: np.ndarray
+    roughness: np.ndarray
 
 
 def shading_normals(frame: FrameScene, directions, tri, u, v, ng) -> np.ndarray:
@@ -157,6 +170,8 @@ def surface(frame: FrameScene, points: np.ndarray, directions: np.ndarray, tri: 
     ambient = np.repeat(mat.ambient[shape][:, None], 3, axis=1)
     shininess = mat.shininess[shape]
     occlusion = np.ones(m)
+    physical = mat.physical[shape]
+    metallic, roughness = mat.metallic[shape], mat.roughness[shape]
     slots = mat.texture[shape]                                      # (m, n_slots)
     if frame.textures and (slots >= 0).any():
         st = _texcoords(frame, tri, u, v)
@@ -174,7 +189,14 @@ def surface(frame: FrameScene, points: np.ndarray, directions: np.ndarray, tri: 
                                        frame.texture_filter)
                 rgb = value[:, :3] if value.shape[1] >= 3 else np.repeat(value[:, :1], 3, 1)
                 t_alpha = value[:, -1] if value.shape[1] in (2, 4) else None
-                if slot == DIFFUSE:
+                if slot in (DIFFUSE, EMISSIVE) and physical[sel].any():
+                    rgb = np.where(physical[sel, None], srgb_to_linear(rgb), rgb)
+                if slot == METALLIC_ROUGHNESS:
+                    # glTF: roughness in green, metallic in blue (a grey image: both).
+                    metallic, roughness = metallic.copy(), roughness.copy()
+                    metallic[sel] *= rgb[:, 2]
+                    roughness[sel] *= rgb[:, 1]
+                elif slot == DIFFUSE:
                     if frame.texture_mode == "replace" and value.shape[1] >= 3:
                         diffuse[sel] = rgb
                     else:
@@ -195,7 +217,8 @@ def surface(frame: FrameScene, points: np.ndarray, directions: np.ndarray, tri: 
                     strength = mat.occlusion_strength[shape[sel]]
                     occlusion[sel] = 1.0 + strength * (rgb[:, 0] - 1.0)
     return Surface(points, normals, -directions, shape, mat.lit[shape], diffuse, specular,
-                   emissive, ambient, shininess, np.clip(alpha, 0.0, 1.0), occlusion)
+                   emissive, ambient, shininess, np.clip(alpha, 0.0, 1.0), occlusion, physical,
+                   metallic, roughness)
 
 
 def alpha_at(frame: FrameScene, tri: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:

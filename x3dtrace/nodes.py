@@ -154,7 +154,7 @@ declare("PhysicalMaterial", "material", [
     f(F.SFNode, "normalTexture"), f(F.SFString, "normalTextureMapping", ""),
     f(F.SFFloat, "occlusionStrength", 1.0), f(F.SFNode, "occlusionTexture"),
     f(F.SFString, "occlusionTextureMapping", ""), f(F.SFFloat, "roughness", 1.0),
-    f(F.SFFloat, "transparency", 0.0)], roles={"material"}, supported=False)
+    f(F.SFFloat, "transparency", 0.0)], roles={"material"})
 declare("TwoSidedMaterial", "material", [
     f(F.SFFloat, "ambientIntensity", 0.2), f(F.SFFloat, "backAmbientIntensity", 0.2),
     f(F.SFColor, "backDiffuseColor", (0.8, 0.8, 0.8)), f(F.SFColor, "backEmissiveColor", (0, 0, 0)),

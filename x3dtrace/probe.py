@@ -39,7 +39,8 @@ from .materials import Surface, shading_normals, surface
 from .nodes import Access, Node, SceneGraph
 from .output import to_8bit
 from .render import RenderOptions, check_size, sample_offsets
-from .shade import apply_fog, fog_factor, light_terms, shade
+from .shade import (LightTerms, apply_fog, fog_factor, light_terms, physical_terms, shade,
+                    shade_physical_into)
 
 # -- casting rays as the renderer does ----------------------------------------------------
 
@@ -240,6 +241,9 @@ class PixelProbe:
     fog: float | None = None
     fog_color: np.ndarray | None = None
     fogged: np.ndarray | None = None
+    physical: bool = False                 # PhysicalMaterial (glTF metallic-roughness)
+    metallic: float | None = None
+    roughness: float | None = None
 
     @property
     def exponent(self) -> float | None:
@@ -298,7 +302,8 @@ def probe_setup(setup: FrameSetup, x: int, y: int, scene_path: str = "") -> Pixe
     s = hit_surface(setup, rows, k)
     visibility = integrator.shadow_visibility(frame, setup.accel, h.points[k], h.ng[k],
                                               rows.unit[k], s.shape, setup.options.max_layers)
-    c = (shade_surface(frame, setup.tables, s, visibility) if setup.tables is not None
+    c = (shade_physical_into(frame, s, shade_surface(frame, setup.tables, s, visibility),
+                             visibility) if setup.tables is not None
          else shade(frame, s, visibility))
     f0 = fog_factor(frame, h.points[k])
     tri = int(h.tri[k[0]])
@@ -317,7 +322,8 @@ def probe_setup(setup: FrameSetup, x: int, y: int, scene_path: str = "") -> Pixe
         alpha=float(s.alpha[0]), lights=lights, surface_color=c[0],
         fog=None if f0 is None else float(f0[0]),
         fog_color=None if frame.fog is None else frame.fog.color,
-        fogged=apply_fog(frame, c, h.points[k])[0], **common)
+        fogged=apply_fog(frame, c, h.points[k])[0], physical=bool(s.physical[0]),
+        metallic=float(s.metallic[0]), roughness=float(s.roughness[0]), **common)
 
 
 def _finish(total: np.ndarray) -> dict:
@@ -328,8 +334,24 @@ def _finish(total: np.ndarray) -> dict:
                 rgb8=tuple(int(c) for c in to_8bit(stored[None, None])[0, 0]))
 
 
+def _physical_as_terms(frame: FrameScene, s: Surface, visibility) -> dict:
+    """PhysicalMaterial's per-light terms in the shape :func:`light_terms` reports:
+    ambient 0, diffuse = I·(N·L)·(1−m)·(1−F)·base/π, specular = I·(N·L)·
+    ((1−m)·F(0.04) + m·F(base))·D·Vis, so contribution = factor·IL·(sum) still holds."""
+    out = {}
+    m = float(s.metallic[0])
+    for t in physical_terms(frame, s, np.array([0]), visibility):
+        scale = frame.lights[t.index].intensity * t.n_dot_l[:, None]
+        out[t.index] = LightTerms(
+            t.index, t.L, t.H, t.n_dot_l, t.n_dot_h, t.factor, np.zeros((1, 3)),
+            scale * (1.0 - m) * t.diffuse,
+            scale * ((1.0 - m) * t.specular_dielectric + m * t.specular_metal), t.contribution)
+    return out
+
+
 def _light_reports(frame: FrameScene, s: Surface, visibility) -> tuple[LightReport, ...]:
-    terms = {t.index: t for t in light_terms(frame, s, np.array([0]), visibility)}
+    terms = _physical_as_terms(frame, s, visibility) if s.physical[0] else \
+        {t.index: t for t in light_terms(frame, s, np.array([0]), visibility)}
     reports = []
     for index, light in enumerate(frame.lights):
         base = dict(index=index, label=light.label, kind=light.kind, color=light.color,
@@ -393,7 +415,7 @@ def format_pixel(p: PixelProbe) -> str:
         out += [f"unlit      (no Material, or UnlitMaterial): the colour is "
                 f"{vec(p.diffuse_color)} as it is, no lights (X3D-NOTES 1.3)"]
     else:
-        out += _lit_lines(p)
+        out += _physical_lines(p) if p.physical else _lit_lines(p)
     if p.fog is not None:
         out.append(f"fog        f0 = {num(p.fog)}: I = I_F × (1 − f0) + f0 × I = "
                    f"{vec(p.fogged)}   (I_F = {vec(p.fog_color)})")
@@ -437,6 +459,37 @@ def _lit_lines(p: PixelProbe) -> list[str]:
     sum_text = " + ".join(parts) if not occ else f"{occ}({' + '.join(parts)})"
     out += ["", f"I_rgb = O_E + {'occlusion × ' if occ else ''}Σ contributions = "
                 f"{vec(p.emissive)} + {sum_text}",
+            f"      = {vec(p.surface_color)}"]
+    return out
+
+
+def _physical_lines(p: PixelProbe) -> list[str]:
+    """PhysicalMaterial: the glTF terms of :mod:`x3dtrace.shade`, summed in linear light."""
+    out = [f"material   PhysicalMaterial: base = {vec(p.diffuse_color)} (linear)  "
+           f"metallic m = {num(p.metallic)}  roughness r = {num(p.roughness)}  "
+           f"emissive = {vec(p.emissive)}"]
+    if not p.lights:
+        out.append("lights     none")
+    for lt in p.lights:
+        out += ["", f"light {lt.index}    {lt.label} ({lt.kind}): I_L = {vec(lt.color)}, "
+                    f"I = {num(lt.intensity)} (ambientIntensity does not apply)"]
+        if not lt.in_scope:
+            out.append("  not in this shape's scope: contributes nothing")
+            continue
+        shadow = "" if lt.visibility is None else f" × {num(lt.lit_share)}"
+        rows = [("L", vec(lt.L)), ("H = (L + v) / |L + v|", vec(lt.H)),
+                ("N·L", num(lt.n_dot_l)), ("N·H", num(lt.n_dot_h)),
+                ("on·att·spot", num(lt.factor)),
+                (f"diffuse  = I (N·L) (1−m)(1−F)·base/π{shadow}", vec(lt.diffuse)),
+                (f"specular = I (N·L) ((1−m)F(0.04) + m·F(base)) D·Vis{shadow}",
+                 vec(lt.specular))]
+        width = max(34, *(len(label) for label, _ in rows))
+        out += [f"  {label:<{width}} = {value}" for label, value in rows]
+        out.append(f"  contribution = on·att·spot × I_L × (diffuse + specular) "
+                   f"= {vec(lt.contribution)}   (linear)")
+    parts = [vec(lt.contribution) for lt in p.lights if lt.in_scope] or ["0"]
+    out += ["", f"I_rgb = sRGB(emissive + Σ contributions) = sRGB({vec(p.emissive)} + "
+                f"{' + '.join(parts)})",
             f"      = {vec(p.surface_color)}"]
     return out
 

@@ -8,6 +8,21 @@ and no clamp before output.  The seed's simplified equation is the case of
 one directional light.  Unlit points take their colour as it is.
 One numpy pass per light; float64 throughout.  :func:`light_terms` exposes
 each light's terms, for ``probe`` and tests; :func:`shade` sums them.
+
+PhysicalMaterial points follow glTF 2.0's metallic-roughness model as the
+Khronos sample viewer (and X_ITE's PBR shader) evaluate it for punctual
+lights, in linear light, then encoded to sRGB (:mod:`x3dtrace.colorspace`):
+
+    α = r², D = α²/(π((N·H)²(α²−1)+1)²),
+    Vis = 0.5/(N·L·√((N·V)²(1−α²)+α²) + N·V·√((N·L)²(1−α²)+α²)),
+    F(f0) = f0 + (1−f0)(1−V·H)⁵,
+    dielectric = (1−F(0.04))·base/π + F(0.04)·D·Vis,  metal = F(base)·D·Vis,
+    I = emissive + Σ_i on·att·spot·I_i·IL_i·(N·L)·((1−m)·dielectric + m·metal)
+
+with r clamped to at least :data:`MIN_ROUGHNESS` (r = 0 makes D a 0/0 at
+N·H = 1).  Light ambientIntensity and occlusion weigh image-based light only
+in that model, so neither applies here; shadows scale a light as for
+Material.
 """
 
 from __future__ import annotations
@@ -17,6 +32,7 @@ import dataclasses
 import numpy as np
 
 from . import transforms as tf
+from .colorspace import linear_to_srgb
 from .flatten import FrameScene
 from .lights import light_factors
 from .materials import Surface
@@ -82,13 +98,97 @@ def light_terms(frame: FrameScene, s: Surface, lit: np.ndarray,
 def shade(frame: FrameScene, s: Surface, visibility: np.ndarray | None = None) -> np.ndarray:
     """Linear RGB (m, 3) float64 of surface points ``s`` (before fog)."""
     color = np.where(s.lit[:, None], s.emissive, s.diffuse)
-    lit = np.flatnonzero(s.lit)
-    if len(lit) == 0:
-        return color
-    total = np.zeros((len(lit), 3))
-    for terms in light_terms(frame, s, lit, visibility):
-        total += terms.contribution
-    color[lit] += s.occlusion[lit][:, None] * total
+    lit = np.flatnonzero(s.lit & ~s.physical)
+    if len(lit):
+        total = np.zeros((len(lit), 3))
+        for terms in light_terms(frame, s, lit, visibility):
+            total += terms.contribution
+        color[lit] += s.occlusion[lit][:, None] * total
+    return shade_physical_into(frame, s, color, visibility)
+
+
+#: Smallest perceptual roughness PhysicalMaterial is shaded with (Filament's bound).
+MIN_ROUGHNESS = 0.045
+
+
+@dataclasses.dataclass(frozen=True)
+class PhysicalTerms:
+    """One light's glTF terms at m PhysicalMaterial points ((m,) or (m, 3) float64).
+
+    n_dot_l, n_dot_v, n_dot_h, v_dot_h : clamped at 0; factor : on·att·spot
+    D, Vis : the GGX distribution and visibility; diffuse : (1−F(0.04))·base/π;
+    specular_dielectric : F(0.04)·D·Vis; specular_metal : F(base)·D·Vis (the three
+    BRDF parts scaled by the shadow's 1 − shadowIntensity·(1 − visibility))
+    contribution : factor·I·IL·(N·L)·mix(dielectric, metal, metallic), linear
+    """
+
+    index: int
+    L: np.ndarray
+    H: np.ndarray
+    n_dot_l: np.ndarray
+    n_dot_v: np.ndarray
+    n_dot_h: np.ndarray
+    v_dot_h: np.ndarray
+    factor: np.ndarray
+    D: np.ndarray
+    Vis: np.ndarray
+    diffuse: np.ndarray
+    specular_dielectric: np.ndarray
+    specular_metal: np.ndarray
+    contribution: np.ndarray
+
+
+def _schlick(f0, v_dot_h):
+    return f0 + (1.0 - f0) * ((1.0 - v_dot_h) ** 5)[:, None]
+
+
+def physical_terms(frame: FrameScene, s: Surface, idx: np.ndarray,
+                   visibility: np.ndarray | None = None):
+    """Yield :class:`PhysicalTerms` of every light for PhysicalMaterial points ``idx``."""
+    N, V, base = s.normals[idx], s.view[idx], s.diffuse[idx]
+    metallic = s.metallic[idx][:, None]
+    alpha = np.maximum(s.roughness[idx], MIN_ROUGHNESS) ** 2
+    a2 = alpha * alpha
+    n_dot_v = np.clip(np.einsum("ij,ij->i", N, V), 0.0, 1.0)
+    scope = frame.light_scope[s.shape[idx]]
+    for index, light in enumerate(frame.lights):
+        in_scope = scope[:, index]
+        if not in_scope.any():
+            continue
+        L, factor = light_factors(light, s.points[idx])
+        factor = factor * in_scope
+        lit_share = np.ones(len(idx))
+        if visibility is not None and light.shadows:
+            lit_share = 1.0 - light.shadow_intensity * (1.0 - visibility[idx, index])
+        H = tf.unitize(L + V)
+        n_dot_l = np.clip(np.einsum("ij,ij->i", N, L), 0.0, 1.0)
+        n_dot_h = np.clip(np.einsum("ij,ij->i", N, H), 0.0, 1.0)
+        v_dot_h = np.clip(np.einsum("ij,ij->i", V, H), 0.0, 1.0)
+        D = a2 / (np.pi * (n_dot_h ** 2 * (a2 - 1.0) + 1.0) ** 2)
+        ggx = (n_dot_l * np.sqrt(n_dot_v ** 2 * (1.0 - a2) + a2)
+               + n_dot_v * np.sqrt(n_dot_l ** 2 * (1.0 - a2) + a2))
+        Vis = np.where(ggx > 0.0, 0.5 / np.where(ggx > 0.0, ggx, 1.0), 0.0)
+        f_dielectric = _schlick(np.full((len(idx), 3), 0.04), v_dot_h)
+        specular = (D * Vis * lit_share)[:, None]
+        diffuse = (1.0 - f_dielectric) * base / np.pi * lit_share[:, None]
+        spec_dielectric = f_dielectric * specular
+        spec_metal = _schlick(base, v_dot_h) * specular
+        brdf = (1.0 - metallic) * (diffuse + spec_dielectric) + metallic * spec_metal
+        contribution = (factor * n_dot_l)[:, None] * light.intensity * light.color * brdf
+        yield PhysicalTerms(index, L, H, n_dot_l, n_dot_v, n_dot_h, v_dot_h, factor, D, Vis,
+                            diffuse, spec_dielectric, spec_metal, contribution)
+
+
+def shade_physical_into(frame: FrameScene, s: Surface, color: np.ndarray,
+                        visibility: np.ndarray | None = None) -> np.ndarray:
+    """Write the PhysicalMaterial points' colours (sRGB-encoded) into ``color`` (m, 3);
+    the other rows are left alone.  Returns ``color``."""
+    idx = np.flatnonzero(s.physical)
+    if len(idx):
+        linear = s.emissive[idx].copy()
+        for terms in physical_terms(frame, s, idx, visibility):
+            linear += terms.contribution
+        color[idx] = linear_to_srgb(linear)
     return color
 
 
