@@ -357,16 +357,31 @@ def _triangulate_nonconvex(pts, cvert, fstart, flen, tri_c, tri_f, face_unit, fa
 # normals
 
 
-def _corner_neighbours(fstart, flen):
-    """Next and previous corner (within its face) of each corner, (C,) each."""
+def _next_corner(fstart, flen):
+    """Next corner (within its face) of each corner, (C,) int64."""
     C = int(flen.sum())
     if flen.size and bool((flen == 3).all()):
         k = np.arange(C, dtype=np.int64).reshape(-1, 3)
-        return k[:, [1, 2, 0]].reshape(-1), k[:, [2, 0, 1]].reshape(-1)
+        nxt = np.empty_like(k)
+        nxt[:, :2] = k[:, 1:]
+        nxt[:, 2] = k[:, 0]
+        return nxt.reshape(-1)
     start = np.repeat(fstart, flen)
     length = np.repeat(flen, flen)
     local = np.arange(C, dtype=np.int64) - start
-    return start + (local + 1) % length, start + (local - 1) % length
+    return start + (local + 1) % length
+
+
+def _face_sums(labels: np.ndarray, face_unit: np.ndarray, flen: np.ndarray,
+               size: int) -> np.ndarray:
+    """(size, 3) float64: the sum of the face normal of each corner's face over the
+    corners of each label; labels (C,) int64, corners of a face contiguous.  (One
+    column at a time: the (C, 3) repeated normals are never built.)"""
+    out = np.empty((size, 3))
+    for k in range(3):
+        out[:, k] = np.bincount(labels, weights=np.repeat(face_unit[:, k], flen),
+                                minlength=size)
+    return out
 
 
 def _pairs_in_runs(sorted_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -432,14 +447,13 @@ def _smooth_normals(pts, cvert, fstart, flen, face_unit, face_ok, crease):
     they are the corners around a vertex joined through shared edges whose
     face normals are less than ``crease`` apart.
     """
-    nxt, prv = _corner_neighbours(fstart, flen)
     # Each face counts once with its unit normal (zero for faces without one): the
     # standard's "average of the face normals", and what X_ITE computes
     # (X3DComposedGeometryNode.refineNormals), so shading matches the browser.
-    weighted = np.repeat(face_unit, flen, axis=0)
     n_points = int(cvert.max()) + 1
     if crease >= math.pi:
-        return _bincount3(cvert, weighted, n_points), cvert
+        return _face_sums(cvert, face_unit, flen, n_points), cvert
+    nxt = _next_corner(fstart, flen)
 
     # Half-edge c -> nxt[c]; sides of the same undirected edge are adjacent faces.
     va, vb = cvert, cvert[nxt]
@@ -449,9 +463,12 @@ def _smooth_normals(pts, cvert, fstart, flen, face_unit, face_ok, crease):
     del key
     h1, h2 = order[pa], order[pb]
     del order, pa, pb
-    cface = np.repeat(np.arange(flen.size, dtype=np.int64), flen)
-    f1, f2 = cface[h1], cface[h2]
-    del cface
+    if cvert.size == 3 * flen.size:     # all triangles: corner c is in face c // 3
+        f1, f2 = h1 // 3, h2 // 3
+    else:
+        cface = np.repeat(np.arange(flen.size, dtype=np.int64), flen)
+        f1, f2 = cface[h1], cface[h2]
+        del cface
     smooth = face_ok[f1] & face_ok[f2] & (_dot(face_unit[f1], face_unit[f2]) > math.cos(crease))
     h1, h2 = h1[smooth], h2[smooth]
     same = va[h1] == va[h2]            # sides running the same way (inconsistent winding)
@@ -465,7 +482,7 @@ def _smooth_normals(pts, cvert, fstart, flen, face_unit, face_ok, crease):
     # sums (and their normalisation) are K rows, not one per corner.
     root = label == np.arange(cvert.size)
     group = (np.cumsum(root) - 1)[label]
-    return _bincount3(group, weighted, int(root.sum())), group
+    return _face_sums(group, face_unit, flen, int(root.sum())), group
 
 
 # --------------------------------------------------------------------------
