@@ -105,24 +105,22 @@ class Accelerator:
                     out["u"][ray].astype(np.float64), out["v"][ray].astype(np.float64),
                     out["Ng"][ray].astype(np.float64))
 
-    def intersect_raw(self, directions: np.ndarray, origins: np.ndarray | None = None,
-                      t_far: float | None = None):
-        """:meth:`intersect` without conversions, for the compiled fast path.
+    def intersect_dense(self, directions: np.ndarray, origins: np.ndarray | None = None,
+                        t_far: float | None = None):
+        """:meth:`intersect` of every ray, as Embree returns it, for the compiled fast path.
 
-        Returns (ray (k,) int64, t (k,) float32, tri (k,) int32, u, v (k,) float32,
-        ng (k, 3) float32) of the rays that hit.
+        Returns (t (n,) float32, tri (n,) int32, geom (n,) int32 (−1: miss), u, v (n,)
+        float32, ng (n, 3) float32); t, tri, u, v and ng mean nothing where geom < 0.
         """
         n = len(directions)
         if n == 0 or self.n_triangles == 0:
-            z = np.zeros(0, np.float32)
-            return (np.zeros(0, np.int64), z, np.zeros(0, np.int32), z, z,
-                    np.zeros((0, 3), np.float32))
+            z = np.zeros(n, np.float32)
+            return (z, np.zeros(n, np.int32), np.full(n, -1, np.int32), z, z,
+                    np.zeros((n, 3), np.float32))
         o, d = self._rays(directions, origins)
         far = 1e37 if t_far is None else float(min(t_far, 1e37))
         out = self._scene.run(o, d, dists=np.full(n, far, np.float32), output=1)
-        ray = np.flatnonzero(out["geomID"] >= 0)
-        return ray, out["tfar"][ray], out["primID"][ray], out["u"][ray], out["v"][ray], \
-            out["Ng"][ray]
+        return out["tfar"], out["primID"], out["geomID"], out["u"], out["v"], out["Ng"]
 
     def occluded(self, origins: np.ndarray, directions: np.ndarray,
                  t_max: np.ndarray) -> np.ndarray:

@@ -294,21 +294,17 @@ def shade_plain_into(frame: FrameScene, accel: Accelerator, tables: ShadingTable
     n = len(directions)
     bg = frame.background
     if bg.uniform:
-        out_color[offset:offset + n] = bg.sky_color[0]          # a uniform sky: a fill
+        sky = bg.sky_color[0]                       # a uniform sky: the kernel writes it
     else:
+        sky = None
         out_color[offset:offset + n] = _background(frame, directions)
-    out_alpha[offset:offset + n] = 0.0
-    out_tri[offset:offset + n] = -1
-    if out_depth is not None:
-        out_depth[offset:offset + n] = np.inf
     t0 = time.perf_counter()
-    hits = accel.intersect_raw(directions, origins, frame.camera.far)
+    hits = accel.intersect_dense(directions, origins, frame.camera.far)
     t1 = time.perf_counter()
-    culled = shade_primary(frame, tables, hits, directions, origins, offset, out_color,
-                           out_alpha, out_tri, out_depth)
+    again = shade_primary(frame, tables, hits, directions, origins, offset, out_color,
+                          out_alpha, out_tri, out_depth, sky)
     cast = t1 - t0
-    if len(culled):
-        again = hits[0][culled]                          # rays to trace past the culled face
+    if len(again):                                   # rays to trace past the culled face
         t2 = time.perf_counter()
         sub = trace(frame, accel, origins[again] if origins is not None else None,
                     directions[again], frame.camera.near, frame.camera.far, max_layers)

@@ -279,87 +279,107 @@ def _shade_opaque(points, dirs, tri, u, v, ng, normals, colors, tri_shape, m_dif
 
 
 def shade_primary(frame: FrameScene, tables: ShadingTables, hits, directions, origins,
-                  offset: int, out_color, out_alpha, out_tri, out_depth) -> np.ndarray:
+                  offset: int, out_color, out_alpha, out_tri, out_depth,
+                  sky: np.ndarray | None) -> np.ndarray:
     """Classify and shade the first hits of primary rays straight into the image.
 
-    hits : :meth:`Accelerator.intersect_raw` output; directions (n, 3) float32;
-    origins (n, 3) float64 or None (all from the camera).  Hits nearer than the
-    near plane or on the back face of a solid shape are *not* shaded; their
-    indices (into ``hits``) are returned for the general path.  Same values as
-    :func:`shade_opaque`.
+    hits : :meth:`Accelerator.intersect_dense` output (every ray of the batch, misses
+    with geom −1); directions (n, 3) float32; origins (n, 3) float64 or None (all
+    from the camera).  Every pixel ``offset + i`` of the batch is written: misses and
+    culled rays get alpha 0, triangle −1, depth inf and, if ``sky`` (3,) float64 is
+    given, that colour (otherwise their colour is left as the caller filled it).
+    Hits nearer than the near plane or on the back face of a solid shape are *not*
+    shaded; their ray indices (n_culled,) int64 are returned for the general path.
+    Same values as :func:`shade_opaque`.
     """
-    ray, t, tri, u, v, ng = hits
+    t, tri, geom, u, v, ng = hits
     mesh, mat = frame.mesh, frame.materials
     colors = mesh.colors if mesh.colors is not None else np.zeros((0, 3, 4))
     lf = pack_lights(tables, np.zeros(len(tables.kind)))
-    culled = np.zeros(len(ray), np.bool_)
+    culled = np.empty(len(t), np.int64)
     o = origins if origins is not None else np.zeros((0, 3))
     depth = out_depth if out_depth is not None else np.zeros(0)
-    _shade_primary(ray, t, tri, u, v, ng, directions, o, frame.camera.position,
-                   frame.camera.near, mesh.normals, colors, mesh.tri_shape, mat.diffuse,
-                   mat.specular, mat.emissive, mat.ambient, mat.shininess, mat.lit, mat.solid,
-                   mat.has_color, tables.kind, lf, tables.scope, offset, out_color, out_alpha,
-                   out_tri, depth, culled)
-    return np.flatnonzero(culled)
+    fill = np.zeros(0) if sky is None else np.asarray(sky, np.float64).reshape(3)
+    n_culled = _shade_primary(t, tri, geom, u, v, ng, directions, o, frame.camera.position,
+                              frame.camera.near, mesh.normals, colors, mesh.tri_shape,
+                              mat.diffuse, mat.specular, mat.emissive, mat.ambient,
+                              mat.shininess, mat.lit, mat.solid, mat.has_color, tables.kind, lf,
+                              tables.scope, fill, offset, out_color, out_alpha, out_tri, depth,
+                              culled)
+    return culled[:n_culled]
 
 
 @njit(nogil=True, cache=True)
-def _shade_primary(ray, t_hit, tri, u, v, ng, dirs, origins, eye, near, normals, colors,
+def _shade_primary(t_hit, tri, geom, u, v, ng, dirs, origins, eye, near, normals, colors,
                    tri_shape, m_diffuse, m_specular, m_emissive, m_ambient, m_shininess, m_lit,
-                   m_solid, m_has_color, lk, lf, scope, offset, out_color, out_alpha, out_tri,
-                   out_depth, culled):  # pragma: no cover (compiled)
+                   m_solid, m_has_color, lk, lf, scope, sky, offset, out_color, out_alpha,
+                   out_tri, out_depth, culled):  # pragma: no cover (compiled)
     have_colors = colors.shape[0] > 0
     have_origins = origins.shape[0] > 0
     have_depth = out_depth.shape[0] > 0
+    have_sky = sky.shape[0] > 0
     no_vis = np.zeros((0, lk.shape[0]))
     limit = 3.4028234663852886e38
-    for i in range(ray.shape[0]):
-        r_i = ray[i]
+    n_culled = 0
+    for i in range(t_hit.shape[0]):
+        k = offset + i
         t = tri[i]
-        s = tri_shape[t]
-        # np.float64, not float(): numba's float() keeps a float32 a float32.
-        th = np.float64(t_hit[i])
-        rx, ry, rz = np.float64(dirs[r_i, 0]), np.float64(dirs[r_i, 1]), np.float64(dirs[r_i, 2])
-        back = ng[i, 0] * rx + ng[i, 1] * ry + ng[i, 2] * rz > 0.0
-        if th < near or (back and m_solid[s]):
-            culled[i] = True
-            continue
-        if have_origins:
-            ox, oy, oz = origins[r_i, 0], origins[r_i, 1], origins[r_i, 2]
-        else:
-            ox, oy, oz = eye[0], eye[1], eye[2]
-        px, py, pz = ox + th * rx, oy + th * ry, oz + th * rz
-        d_len = math.sqrt(rx * rx + ry * ry + rz * rz)
-        dx, dy, dz = rx / d_len, ry / d_len, rz / d_len
-        w0 = 1.0 - u[i] - v[i]
-        w1 = np.float64(u[i])
-        w2 = np.float64(v[i])
-        nx, ny, nz = _normal_at(i, t, dx, dy, dz, u, v, ng, normals, not m_solid[s])
-        if have_colors and m_has_color[s]:
-            odr = w0 * colors[t, 0, 0] + w1 * colors[t, 1, 0] + w2 * colors[t, 2, 0]
-            odg = w0 * colors[t, 0, 1] + w1 * colors[t, 1, 1] + w2 * colors[t, 2, 1]
-            odb = w0 * colors[t, 0, 2] + w1 * colors[t, 1, 2] + w2 * colors[t, 2, 2]
-        else:
-            odr, odg, odb = m_diffuse[s, 0], m_diffuse[s, 1], m_diffuse[s, 2]
-        if m_lit[s]:
-            oa = m_ambient[s]
-            r, g, b = _light_sum(
-                s, nx, ny, nz, -dx, -dy, -dz, px, py, pz, odr, odg, odb, m_specular[s, 0],
-                m_specular[s, 1], m_specular[s, 2], oa, oa, oa, 128.0 * m_shininess[s],
-                no_vis, i, lk, lf, scope)
-            r += m_emissive[s, 0]
-            g += m_emissive[s, 1]
-            b += m_emissive[s, 2]
-        else:
-            r, g, b = odr, odg, odb
-        k = offset + r_i
-        out_color[k, 0] = min(max(r, -limit), limit)
-        out_color[k, 1] = min(max(g, -limit), limit)
-        out_color[k, 2] = min(max(b, -limit), limit)
-        out_alpha[k] = 1.0
-        out_tri[k] = t
+        if geom[i] >= 0:
+            s = tri_shape[t]
+            # np.float64, not float(): numba's float() keeps a float32 a float32.
+            th = np.float64(t_hit[i])
+            rx, ry, rz = np.float64(dirs[i, 0]), np.float64(dirs[i, 1]), np.float64(dirs[i, 2])
+            back = ng[i, 0] * rx + ng[i, 1] * ry + ng[i, 2] * rz > 0.0
+            if th < near or (back and m_solid[s]):
+                culled[n_culled] = i
+                n_culled += 1
+            else:
+                if have_origins:
+                    ox, oy, oz = origins[i, 0], origins[i, 1], origins[i, 2]
+                else:
+                    ox, oy, oz = eye[0], eye[1], eye[2]
+                px, py, pz = ox + th * rx, oy + th * ry, oz + th * rz
+                d_len = math.sqrt(rx * rx + ry * ry + rz * rz)
+                dx, dy, dz = rx / d_len, ry / d_len, rz / d_len
+                w0 = 1.0 - u[i] - v[i]
+                w1 = np.float64(u[i])
+                w2 = np.float64(v[i])
+                nx, ny, nz = _normal_at(i, t, dx, dy, dz, u, v, ng, normals, not m_solid[s])
+                if have_colors and m_has_color[s]:
+                    odr = w0 * colors[t, 0, 0] + w1 * colors[t, 1, 0] + w2 * colors[t, 2, 0]
+                    odg = w0 * colors[t, 0, 1] + w1 * colors[t, 1, 1] + w2 * colors[t, 2, 1]
+                    odb = w0 * colors[t, 0, 2] + w1 * colors[t, 1, 2] + w2 * colors[t, 2, 2]
+                else:
+                    odr, odg, odb = m_diffuse[s, 0], m_diffuse[s, 1], m_diffuse[s, 2]
+                if m_lit[s]:
+                    oa = m_ambient[s]
+                    r, g, b = _light_sum(
+                        s, nx, ny, nz, -dx, -dy, -dz, px, py, pz, odr, odg, odb,
+                        m_specular[s, 0], m_specular[s, 1], m_specular[s, 2], oa, oa, oa,
+                        128.0 * m_shininess[s], no_vis, i, lk, lf, scope)
+                    r += m_emissive[s, 0]
+                    g += m_emissive[s, 1]
+                    b += m_emissive[s, 2]
+                else:
+                    r, g, b = odr, odg, odb
+                out_color[k, 0] = min(max(r, -limit), limit)
+                out_color[k, 1] = min(max(g, -limit), limit)
+                out_color[k, 2] = min(max(b, -limit), limit)
+                out_alpha[k] = 1.0
+                out_tri[k] = t
+                if have_depth:
+                    out_depth[k] = th
+                continue
+        # a miss, or a culled first hit (the general path may still find a surface)
+        if have_sky:
+            out_color[k, 0] = sky[0]
+            out_color[k, 1] = sky[1]
+            out_color[k, 2] = sky[2]
+        out_alpha[k] = 0.0
+        out_tri[k] = -1
         if have_depth:
-            out_depth[k] = th
+            out_depth[k] = math.inf
+    return n_culled
 
 
 def shade_hits(frame: FrameScene, tables: ShadingTables, points: np.ndarray,
