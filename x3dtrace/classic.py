@@ -153,7 +153,8 @@ class _Parser:
                 elem.set(key, value)
         except ValueError as exc:
             raise self.error(f"{_clip(tag)!r}: {exc}", line) from None
-        elem.sourceline = line
+        # libxml2 keeps line numbers in 16 bits here: lines past 65535 read as 65535.
+        elem.sourceline = min(line, 65535)
         return elem
 
     def set(self, elem, name: str, value: str, line: int):

@@ -132,6 +132,10 @@ def _receive(node: Node, field: str, value, overlay: dict, t: float, seed_spline
         return [("inputTrue" if value else "inputFalse", True), ("inputNegate", not value)]
     if name == "TimeTrigger" and field == "set_boolean":
         return [("triggerTime", t)]
+    if name == "BooleanTrigger" and field == "set_triggerTime":
+        return [("triggerTrue", True)]
+    if name == "IntegerTrigger" and field == "set_boolean":
+        return [("triggerValue", int(get("integerKey")))]
     if name == "BooleanToggle" and field == "set_boolean":
         if value:
             toggled = not get("toggle")

@@ -236,7 +236,9 @@ class FieldType:
 #: Largest finite IEEE single-precision value.
 FLT_MAX = float(np.finfo(np.float32).max)
 #: Field types of double precision; every other float type is single precision.
-_DOUBLE_TYPES = {"SFDouble", "MFDouble", "SFTime", "MFTime", "SFVec3d", "MFVec3d"}
+_DOUBLE_TYPES = {"SFDouble", "MFDouble", "SFTime", "MFTime", "SFVec2d", "MFVec2d", "SFVec3d",
+                 "MFVec3d", "SFVec4d", "MFVec4d", "SFMatrix3d", "MFMatrix3d", "SFMatrix4d",
+                 "MFMatrix4d"}
 
 
 def _t(name, kind, width=1, multi=False):
@@ -260,6 +262,20 @@ MFVec3f = _t("MFVec3f", "float", 3, True)
 SFVec3d = _t("SFVec3d", "float", 3)
 MFVec3d = _t("MFVec3d", "float", 3, True)
 SFVec4f = _t("SFVec4f", "float", 4)
+MFVec4f = _t("MFVec4f", "float", 4, True)
+SFVec2d = _t("SFVec2d", "float", 2)
+MFVec2d = _t("MFVec2d", "float", 2, True)
+SFVec4d = _t("SFVec4d", "float", 4)
+MFVec4d = _t("MFVec4d", "float", 4, True)
+# Matrices (row-major as written); only prototype and Script fields use them.
+SFMatrix3f = _t("SFMatrix3f", "float", 9)
+MFMatrix3f = _t("MFMatrix3f", "float", 9, True)
+SFMatrix3d = _t("SFMatrix3d", "float", 9)
+MFMatrix3d = _t("MFMatrix3d", "float", 9, True)
+SFMatrix4f = _t("SFMatrix4f", "float", 16)
+MFMatrix4f = _t("MFMatrix4f", "float", 16, True)
+SFMatrix4d = _t("SFMatrix4d", "float", 16)
+MFMatrix4d = _t("MFMatrix4d", "float", 16, True)
 SFColor = _t("SFColor", "float", 3)
 MFColor = _t("MFColor", "float", 3, True)
 SFColorRGBA = _t("SFColorRGBA", "float", 4)
@@ -274,7 +290,9 @@ MFNode = _t("MFNode", "node", multi=True)
 
 BY_NAME = {t.name: t for t in (
     SFBool, MFBool, SFInt32, MFInt32, SFFloat, MFFloat, SFDouble, MFDouble, SFTime, MFTime,
-    SFVec2f, MFVec2f, SFVec3f, MFVec3f, SFVec3d, MFVec3d, SFVec4f, SFColor, MFColor,
+    SFVec2f, MFVec2f, SFVec3f, MFVec3f, SFVec3d, MFVec3d, SFVec4f, MFVec4f, SFVec2d, MFVec2d,
+    SFVec4d, MFVec4d, SFMatrix3f, MFMatrix3f, SFMatrix3d, MFMatrix3d, SFMatrix4f, MFMatrix4f,
+    SFMatrix4d, MFMatrix4d, SFColor, MFColor,
     SFColorRGBA, MFColorRGBA, SFRotation, MFRotation, SFString, MFString, SFImage,
     SFNode, MFNode)}
 

@@ -530,6 +530,19 @@ class _TextureTable:
         return self.cache.image_texture(path, repeat_s, repeat_t, node.loc, node.label())
 
 
+def _unit_fields(node: Node, values: FieldValues, names) -> dict:
+    """Fields whose range is [0, 1], clamped into it with a warning (as browsers do:
+    real files carry e.g. VRML 1's shininess 50)."""
+    out = {}
+    for name in names:
+        value = float(values.get(node, name))
+        if not 0.0 <= value <= 1.0:
+            warn(f"must be in [0, 1], got {value:g}; {min(max(value, 0.0), 1.0):g} is used",
+                 node.loc, node.label(), name)
+        out[name] = min(max(value, 0.0), 1.0)
+    return out
+
+
 def _appearance(shape: Node, values: FieldValues, table: _TextureTable) -> dict:
     """Material values of a Shape, per X3D-NOTES 1.2 and 1.3."""
     appearance = values.get(shape, "appearance")
@@ -547,31 +560,25 @@ def _appearance(shape: Node, values: FieldValues, table: _TextureTable) -> dict:
                        transparency=float(get("transparency")))
             slots[0] = table.add(get("emissiveTexture"))
         elif kind == "Material":
-            for field in ("shininess", "ambientIntensity", "transparency"):
-                value = float(get(field))
-                if not 0.0 <= value <= 1.0:
-                    raise X3DError(f"must be in [0, 1], got {value:g}", material.loc,
-                                   material.label(), field)
+            unit = _unit_fields(material, values, ("shininess", "ambientIntensity",
+                                                   "transparency"))
             row.update(diffuse=np.asarray(get("diffuseColor"), float),
                        specular=np.asarray(get("specularColor"), float),
                        emissive=np.asarray(get("emissiveColor"), float),
-                       ambient=float(get("ambientIntensity")), shininess=float(get("shininess")),
-                       transparency=float(get("transparency")), lit=True,
+                       ambient=unit["ambientIntensity"], shininess=unit["shininess"],
+                       transparency=unit["transparency"], lit=True,
                        occlusion_strength=float(get("occlusionStrength")))
             for k, slot in enumerate(SLOTS):
                 if slot != "metallicRoughness":            # PhysicalMaterial's only
                     slots[k] = table.add(get(f"{slot}Texture"))
         elif kind == "PhysicalMaterial":
-            for field in ("metallic", "roughness", "transparency", "occlusionStrength"):
-                value = float(get(field))
-                if not 0.0 <= value <= 1.0:
-                    raise X3DError(f"must be in [0, 1], got {value:g}", material.loc,
-                                   material.label(), field)
+            unit = _unit_fields(material, values, ("metallic", "roughness", "transparency",
+                                                   "occlusionStrength"))
             row.update(diffuse=np.asarray(get("baseColor"), float),
                        emissive=np.asarray(get("emissiveColor"), float),
-                       transparency=float(get("transparency")), lit=True, physical=True,
-                       metallic=float(get("metallic")), roughness=float(get("roughness")),
-                       occlusion_strength=float(get("occlusionStrength")))
+                       transparency=unit["transparency"], lit=True, physical=True,
+                       metallic=unit["metallic"], roughness=unit["roughness"],
+                       occlusion_strength=unit["occlusionStrength"])
             for slot, field in (("diffuse", "baseTexture"), ("emissive", "emissiveTexture"),
                                 ("occlusion", "occlusionTexture"),
                                 ("metallicRoughness", "metallicRoughnessTexture")):

@@ -123,7 +123,7 @@ declare("Inline", "children", [
 # -- Shape ----------------------------------------------------------------------
 declare("Shape", "children", _BBOX + [
     f(F.SFNode, "appearance"), f(F.SFNode, "geometry"), f(F.SFBool, "castShadow", True),
-    f(F.SFInt32, "shading", 0)], roles={"shape"})
+    f(F.SFString, "shading", "DEFAULT")], roles={"shape"})   # Castle's extension, not drawn
 declare("Appearance", "appearance", [
     f(F.SFNode, "material"), f(F.SFNode, "texture"), f(F.SFNode, "textureTransform"),
     f(F.SFNode, "lineProperties"), f(F.SFNode, "fillProperties"), f(F.SFNode, "backMaterial"),
@@ -334,6 +334,12 @@ declare("BooleanToggle", "children", [
 declare("TimeTrigger", "children", [
     f(F.SFBool, "set_boolean", access=N), f(F.SFTime, "triggerTime", 0.0, O)],
     roles={"interpolator"})
+declare("BooleanTrigger", "children", [
+    f(F.SFTime, "set_triggerTime", access=N), f(F.SFBool, "triggerTrue", False, O)],
+    roles={"interpolator"})
+declare("IntegerTrigger", "children", [
+    f(F.SFBool, "set_boolean", access=N), f(F.SFInt32, "integerKey", -1),
+    f(F.SFInt32, "triggerValue", 0, O)], roles={"interpolator"})
 
 
 # -- Issue 8: Text, Extrusion, ElevationGrid, Geometry2D, lines and points, quads,

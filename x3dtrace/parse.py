@@ -137,6 +137,7 @@ class _FileScope:
     protos: dict = dataclasses.field(default_factory=dict)   # name → proto.ProtoDecl
     instance: object = None     # the proto.Instance whose body this scope builds
     exports: dict = dataclasses.field(default_factory=dict)  # EXPORT AS name → Node
+    dropped: set = dataclasses.field(default_factory=set)    # DEF names of ignored nodes
 
 
 class _Loader:
@@ -244,11 +245,17 @@ class _Loader:
             return proto.element(self, elem, scope, depth, stack)
         node_type = REGISTRY.get(name)
         if node_type is None:
+            if elem.get("USE") in scope.dropped:
+                return None                      # the DEF was warned about already
             warn(f"unknown node: <{name}> ignored", loc, name)
+            if elem.get("DEF"):
+                scope.dropped.add(elem.get("DEF"))
             return None
         use = elem.get("USE")
         if use is not None:
             node = scope.defs.get(use)
+            if node is None and use in scope.dropped:
+                return None                      # USE of an ignored node: nothing either
             if node is None:
                 raise X3DError(f"USE {use!r} names no DEF before it in this file", loc, name,
                                "USE")
@@ -410,6 +417,13 @@ class _Loader:
                 raise X3DError(f"ROUTE lacks {', '.join(missing)}", loc, "ROUTE")
             src = scope.defs.get(names["fromNode"])
             dst = scope.defs.get(names["toNode"])
+            ignored = [names[k] for k, n in (("fromNode", src), ("toNode", dst))
+                       if n is None and names[k] in scope.dropped]
+            if ignored:
+                warn(f"ROUTE {names['fromNode']}.{names['fromField']} TO {names['toNode']}."
+                     f"{names['toField']} ignored: {' and '.join(map(repr, ignored))} "
+                     "was not loaded (an unknown or unavailable node)", loc, "ROUTE")
+                continue
             for which, node in (("fromNode", src), ("toNode", dst)):
                 if node is None:
                     raise X3DError(f"no node DEF {names[which]!r} in this file", loc, "ROUTE",

@@ -249,8 +249,11 @@ def extern(loader, elem, scope, depth, stack) -> None:
                            label, "url")
         break
     else:
-        raise X3DError(f"no prototype file found (tried {', '.join(map(repr, urls)) or 'nothing'})",
-                       loc, label, "url")
+        # As browsers do: the declaration stays unavailable, its instances are skipped.
+        warn(f"no prototype file found (tried {', '.join(map(repr, urls)) or 'nothing'}); "
+             f"instances of {name!r} are ignored", loc, label, "url")
+        scope.protos[name] = None
+        return
     for spec in declared:
         real = decl.fields.get(spec.name)
         if real is None or real.type is not spec.type:
@@ -331,6 +334,12 @@ def instance(loader, elem, scope, depth, stack) -> Node | None:
         return node
     name = elem.get("name")
     label = f"ProtoInstance {name!r}"
+    if name in scope.protos and scope.protos[name] is None:
+        warn(f"{label} ignored: its ExternProtoDeclare was not found", loc, "ProtoInstance",
+             "name")
+        if elem.get("DEF"):
+            scope.dropped.add(elem.get("DEF"))
+        return None
     decl = scope.protos.get(name or "")
     if decl is None:
         known = ", ".join(sorted(scope.protos)) or "none"

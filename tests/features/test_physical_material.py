@@ -116,6 +116,8 @@ def test_physical_and_phong_shapes_in_one_frame():
     assert image[12, 53, 1] > 0.5 and image[12, 53, 0] == 0      # the green sphere, Phong
 
 
-def test_out_of_range_metallic_is_an_error():
-    with pytest.raises(x3dtrace.X3DError, match=r"PhysicalMaterial\.metallic: must be in \[0, 1\]"):
-        x3dtrace.loads(quad('metallic="1.5"')).render(8, 8)
+def test_out_of_range_metallic_is_clamped_with_a_warning():
+    with pytest.warns(x3dtrace.X3DWarning,
+                      match=r"PhysicalMaterial\.metallic: must be in \[0, 1\], got 1\.5; 1 is used"):
+        over = x3dtrace.loads(quad('metallic="1.5"')).render(9, 9)
+    assert_allclose(over, x3dtrace.loads(quad('metallic="1"')).render(9, 9), rtol=0, atol=0)

@@ -176,15 +176,20 @@ def test_extern_proto_from_a_local_file():
 
 
 def test_extern_proto_outside_the_folder_is_not_read(tmp_path):
+    """Not read, and (as browsers do) its instances are skipped with a warning."""
     inner = tmp_path / "scene"
     inner.mkdir()
     (tmp_path / "lib.x3d").write_text((SCENES / "coverage" / "proto_lib.x3d").read_text())
     text = x3d('<ExternProtoDeclare name="G" url=\'"../lib.x3d#GlowBox"\'/>'
                '<ProtoInstance name="G"/>')
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        with pytest.raises(x3dtrace.X3DError, match="no prototype file found"):
-            load_string(text, base_dir=inner)
+    with pytest.warns(x3dtrace.X3DWarning) as caught:
+        graph = load_string(text, base_dir=inner)
+    messages = [str(w.message) for w in caught]
+    assert any("reaches outside" in m for m in messages)
+    assert any("no prototype file found" in m and "instances of 'G' are ignored" in m
+               for m in messages)
+    assert any("ProtoInstance 'G' ignored" in m for m in messages)
+    assert graph.roots == ()
 
 
 def test_def_names_are_scoped_per_body():
