@@ -510,16 +510,36 @@ class _TextureTable:
                 warn(f"only the first of {len(stages)} MultiTexture stages is drawn",
                      node.loc, node.label(), "texture")
             return self.texture(stages[0]) if stages else None
+        repeat_s, repeat_t = self._repeat(node)
         if name == "ImageTexture":
             # URLs resolve against the file the node is in (a string scene: its base_dir).
-            return self.image(get("url"), node, get("repeatS"), get("repeatT"))
+            return self.image(get("url"), node, repeat_s, repeat_t)
         if name == "PixelTexture":
             image = tx.pixel_texture_image(get("image"))
             # An empty PixelTexture: as if there were no texture.
-            return (tx.Texture.from_array(image, get("repeatS"), get("repeatT"), node.label())
+            return (tx.Texture.from_array(image, repeat_s, repeat_t, node.label())
                     if image.size else None)
         warn(f"{name} is not rendered; the shape is drawn untextured", node.loc, node.label())
         return None
+
+    def _repeat(self, node: Node) -> tuple[bool, bool]:
+        """Wrap (True) or clamp in s and t: repeatS/repeatT, or the TextureProperties'
+        boundary modes when there is one (REPEAT wraps; CLAMP, CLAMP_TO_EDGE,
+        CLAMP_TO_BOUNDARY and MIRRORED_REPEAT, which x3dtrace does not mirror, clamp)."""
+        props = self.values.get(node, "textureProperties")
+        if props is None:
+            return bool(self.values.get(node, "repeatS")), bool(self.values.get(node, "repeatT"))
+        clamping = ("CLAMP", "CLAMP_TO_EDGE", "CLAMP_TO_BOUNDARY", "MIRRORED_REPEAT")
+        wrap = []
+        for field in ("boundaryModeS", "boundaryModeT"):
+            mode = str(self.values.get(props, field)).upper()
+            if mode == "MIRRORED_REPEAT":
+                warn("MIRRORED_REPEAT is drawn clamped", props.loc, props.label(), field)
+            elif mode != "REPEAT" and mode not in clamping:
+                warn(f"unknown boundary mode {mode!r}; REPEAT is used", props.loc,
+                     props.label(), field)
+            wrap.append(mode not in clamping)
+        return wrap[0], wrap[1]
 
     def image(self, urls, node: Node, repeat_s: bool, repeat_t: bool, field: str = "url"):
         """The image texture of ``urls`` (an MFString of ``node``), resolved against

@@ -187,7 +187,16 @@ declare("MultiTexture", "texture", [
     f(F.SFString, "description", "")], roles={"texture"})
 declare("MultiTextureCoordinate", "texCoord", [f(F.MFNode, "texCoord")])
 declare("MultiTextureTransform", "textureTransform", [f(F.MFNode, "textureTransform")])
-declare("TextureProperties", "textureProperties", [], supported=False)
+# Boundary modes are honoured (flatten.py); filters, mip generation, anisotropy and
+# compression are the renderer's choice (x3dtrace always filters trilinearly).
+declare("TextureProperties", "textureProperties", [
+    f(F.SFFloat, "anisotropicDegree", 1.0), f(F.SFColorRGBA, "borderColor", (0, 0, 0, 0)),
+    f(F.SFInt32, "borderWidth", 0), f(F.SFString, "boundaryModeS", "REPEAT"),
+    f(F.SFString, "boundaryModeT", "REPEAT"), f(F.SFString, "boundaryModeR", "REPEAT"),
+    f(F.SFString, "magnificationFilter", "FASTEST"),
+    f(F.SFString, "minificationFilter", "FASTEST"),
+    f(F.SFString, "textureCompression", "FASTEST"), f(F.SFFloat, "texturePriority", 0.0),
+    f(F.SFBool, "generateMipMaps", False, I)])
 
 # -- Geometry -------------------------------------------------------------------
 declare("Box", "geometry", [f(F.SFVec3f, "size", (2, 2, 2), I), f(F.SFBool, "solid", True, I)],

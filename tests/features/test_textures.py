@@ -186,3 +186,25 @@ def test_pixel_texture_decoding():
     image = pixel_texture_image((2, 1, 4, np.array([0xFF000080, 0x00FF00FF])))
     assert_allclose(image[0, 0], [1, 0, 0, 128 / 255])
     assert_allclose(image[0, 1], [0, 1, 0, 1])
+
+
+def test_texture_properties_boundary_modes_override_repeat():
+    """TextureProperties boundaryModeS/T decide wrapping (ISO/IEC 19775-1 18.4.9):
+    with a texture transform scale 2, REPEAT shows the checker twice, CLAMP stretches
+    the edge texels over the far half."""
+    pixels = checker4("0xFF", "0x00", "0x00", "0xFF")
+
+    def render(props):
+        tex = (f'<PixelTexture image="4 4 1 {pixels}" repeatS="true" repeatT="true">'
+               f'{props}</PixelTexture><TextureTransform scale="2 2"/>')
+        return x3dtrace.loads(quad_scene(tex)).render(64, 64)
+
+    plain = render("")
+    repeated = render('<TextureProperties boundaryModeS="REPEAT" boundaryModeT="REPEAT"/>')
+    clamped = render('<TextureProperties boundaryModeS="CLAMP_TO_EDGE" '
+                     'boundaryModeT="CLAMP_TO_EDGE"/>')
+    assert_allclose(repeated, plain, rtol=0, atol=0)
+    # Pixel (38, 56): s ≈ 0.60 → 1.20, t ≈ 0.12 → 0.23. Wrapped, s = 0.20 lies in the
+    # white bottom-left block; clamped, s = 1 is the black bottom-right block's edge.
+    assert_allclose(plain[56, 38], [1, 1, 1], atol=1e-6)
+    assert_allclose(clamped[56, 38], [0, 0, 0], atol=1e-6)
