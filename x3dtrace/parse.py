@@ -250,6 +250,11 @@ class _Loader:
             warn(f"unknown node: <{name}> ignored", loc, name)
             if elem.get("DEF"):
                 scope.dropped.add(elem.get("DEF"))
+            # Its child nodes are still read (not rendered), so that a DEF inside it
+            # can be USEd elsewhere, as in a browser that knows the node.
+            for child in elem:
+                if _local(child.tag) not in ("field", "IS", "fieldValue", "connect", None, ""):
+                    self.element(child, scope, depth, stack, parent=None)
             return None
         use = elem.get("USE")
         if use is not None:
@@ -371,6 +376,7 @@ class _Loader:
         if node is None:
             warn(f"{inline.label()} exports no {imported!r} (or was not loaded); IMPORT ignored",
                  loc, "IMPORT", "importedDEF")
+            scope.dropped.add(elem.get("AS") or imported)
             return
         scope.defs[elem.get("AS") or imported] = node
 

@@ -41,11 +41,13 @@ def test_route_into_an_inline_file_through_import(tmp_path):
 
 def test_import_names_missing_exports_and_inlines(tmp_path):
     (tmp_path / "lamp.x3d").write_text(LAMP)
-    with pytest.warns(x3dtrace.X3DWarning, match=r"IMPORT\.importedDEF: Inline 'Lamp' exports "
-                                                 r"no 'Arm'"):
-        with pytest.raises(X3DError, match="no node DEF 'Arm'"):
-            x3dtrace.loads(main_scene('<IMPORT inlineDEF="Lamp" importedDEF="Arm"/>'),
-                           base_dir=tmp_path)
+    # An IMPORT that finds nothing is a warning, and so are the ROUTEs through it.
+    with pytest.warns(x3dtrace.X3DWarning) as record:
+        x3dtrace.loads(main_scene('<IMPORT inlineDEF="Lamp" importedDEF="Arm"/>'),
+                       base_dir=tmp_path)
+    messages = [str(w.message) for w in record]
+    assert any("IMPORT.importedDEF: Inline 'Lamp' exports no 'Arm'" in m for m in messages)
+    assert any("ROUTE Move.value_changed TO Arm.set_translation ignored" in m for m in messages)
     with pytest.raises(X3DError, match=r"<string>:1: IMPORT\.inlineDEF: IMPORT inlineDEF "
                                        r"'House' names no Inline"):
         x3dtrace.loads(main_scene('<IMPORT inlineDEF="House" importedDEF="LampArm"/>'),

@@ -86,3 +86,27 @@ def test_classic_file_longer_than_65535_lines(tmp_path):
     with pytest.warns(X3DWarning, match="Boxx"):
         scene = x3dtrace.load(tmp_path / "long.x3dv")
     assert len(scene.graph.roots) == 2
+
+
+def test_def_inside_an_unknown_node_can_be_used_elsewhere():
+    text = x3d('<ImageBackground><PixelTexture DEF="PT" image="1 1 3 0xFF0000"/>'
+               '</ImageBackground>'
+               '<Viewpoint position="0 0 3"/><NavigationInfo headlight="false"/>'
+               '<Shape><Appearance><PixelTexture USE="PT"/></Appearance><Box/></Shape>')
+    with pytest.warns(X3DWarning, match="unknown node: <ImageBackground> ignored"):
+        image = x3dtrace.loads(text).render(9, 9)
+    assert_allclose(image[4, 4], [1, 0, 0])         # unlit, textured red by the PixelTexture
+
+
+def test_route_through_an_import_that_found_nothing_is_dropped(tmp_path):
+    (tmp_path / "lib.x3d").write_text(x3d('<Transform DEF="A"/>'))      # exports nothing
+    text = x3d('<Inline DEF="I" url=\'"lib.x3d"\'/><IMPORT inlineDEF="I" importedDEF="A"/>'
+               '<TimeSensor DEF="ts" loop="true"/>'
+               '<PositionInterpolator DEF="p" key="0 1" keyValue="0 0 0 1 1 1"/>'
+               '<ROUTE fromNode="p" fromField="value_changed" toNode="A" '
+               'toField="set_translation"/>')
+    with pytest.warns(X3DWarning) as record:
+        x3dtrace.loads(text, base_dir=tmp_path)
+    messages = messages_of(record)
+    assert any("exports no 'A'" in m for m in messages)
+    assert any("ROUTE p.value_changed TO A.set_translation ignored" in m for m in messages)
