@@ -11,6 +11,7 @@ import dataclasses
 import math
 
 import numpy as np
+from numba import njit
 
 from .errors import X3DError
 
@@ -131,9 +132,7 @@ class Camera:
                 o[..., k] = (self.position[k] + (sx[None] + cx) * right[k]
                              + (sy[:, None] + cy) * up[k])
             return o.reshape(-1, 3), directions.reshape(-1, 3)
-        for k in range(3):
-            np.multiply(sx[None], right[k], out=directions[..., k])
-            directions[..., k] += sy[:, None] * up[k] - back[k]
+        _perspective_directions(sx, sy, right, up, back, directions)
         return None, directions.reshape(-1, 3)
 
     def project(self, points: np.ndarray, width: int, height: int):
@@ -160,6 +159,22 @@ class Camera:
         if origins is None:
             origins = np.broadcast_to(self.position, directions.shape)
         return origins, directions / length[:, None]
+
+
+@njit(nogil=True, cache=True)
+def _perspective_directions(sx, sy, right, up, back, out):  # pragma: no cover (compiled)
+    """out[r, c, k] = sx[c, k]·right + (sy[r, k]·up − back), each operation in float32
+    (the numpy expression it replaces, rounded the same way, in one pass).
+
+    sx (w, s), sy (rows, s), right, up, back (3,) float32; out (rows, w, s, 3) float32.
+    """
+    for r in range(out.shape[0]):
+        for c in range(out.shape[1]):
+            for k in range(out.shape[2]):
+                x = sx[c, k]
+                y = sy[r, k]
+                for a in range(3):
+                    out[r, c, k, a] = x * right[a] + (y * up[a] - back[a])
 
 
 def validate_fov(fov: float, loc, label) -> float:
