@@ -57,6 +57,10 @@ class Light:
 #: diffuse one).  Materials.texture holds a texture index per slot, −1 for none.
 SLOTS = ("diffuse", "emissive", "specular", "shininess", "ambient", "occlusion",
          "metallicRoughness")
+#: TextureCoordinateGenerator modes computed per hit from the camera (Materials.texgen
+#: holds the index; 0: none).  COORD is computed at tessellation instead.
+TEXGEN_MODES = ("", "SPHERE", "CAMERASPACENORMAL", "CAMERASPACEPOSITION",
+                "CAMERASPACEREFLECTIONVECTOR", "COORD-EYE")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,6 +75,7 @@ class Materials:
         ColorRGBA or a texture with alpha): rays continue through it
     physical : PhysicalMaterial (glTF metallic-roughness, :mod:`x3dtrace.shade`);
         its ``diffuse`` is baseColor, and ``metallic``, ``roughness`` apply
+    texgen : index into :data:`TEXGEN_MODES` (texture coordinates from the camera)
     """
 
     diffuse: np.ndarray
@@ -90,6 +95,7 @@ class Materials:
     physical: np.ndarray
     metallic: np.ndarray
     roughness: np.ndarray
+    texgen: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -550,6 +556,20 @@ class _TextureTable:
         return self.cache.image_texture(path, repeat_s, repeat_t, node.loc, node.label())
 
 
+def _texgen(geometry: Node, values: FieldValues) -> int:
+    """The :data:`TEXGEN_MODES` index of a geometry's TextureCoordinateGenerator."""
+    node = tess.texcoord_node(geometry, values)
+    if node is None or node.type_name != "TextureCoordinateGenerator":
+        return 0
+    mode = str(values.get(node, "mode")).upper()
+    if mode in TEXGEN_MODES[1:]:
+        return TEXGEN_MODES.index(mode)
+    if mode not in ("COORD", "BOUNDS"):
+        warn(f"TextureCoordinateGenerator mode {mode!r} is not drawn; the default texture "
+             "mapping is used", node.loc, node.label(), "mode")
+    return 0
+
+
 def _unit_fields(node: Node, values: FieldValues, names) -> dict:
     """Fields whose range is [0, 1], clamped into it with a warning (as browsers do:
     real files carry e.g. VRML 1's shininess 50)."""
@@ -896,6 +916,7 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
         color_node = values.get(geometry, "color") if "color" in geometry.values else None
         rgba = color_node is not None and color_node.type_name == "ColorRGBA"
         alpha_texture = any(table.textures[t].has_alpha for t in row["texture"][:1] if t >= 0)
+        row.update(texgen=_texgen(geometry, values))
         row.update(solid=mesh.solid, has_color=mesh.colors is not None, rgba=rgba,
                    translucent=row["transparency"] > 0 or rgba or alpha_texture,
                    cast_shadow=bool(values.get(inst.shape, "castShadow")))
@@ -913,7 +934,8 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
         column("lit", bool), column("solid", bool), column("has_color", bool),
         column("texture", np.int64, len(SLOTS)), column("occlusion_strength", float),
         column("rgba", bool), column("translucent", bool), column("cast_shadow", bool),
-        column("physical", bool), column("metallic", float), column("roughness", float))
+        column("physical", bool), column("metallic", float), column("roughness", float),
+        column("texgen", np.int64))
     scope = np.zeros((n, len(lights)), bool)
     scope[:, np.array(is_global, bool)] = True
     for index, inst in enumerate(instances):

@@ -28,7 +28,7 @@ import numpy as np
 
 from . import transforms as tf
 from .colorspace import srgb_to_linear
-from .flatten import SLOTS, FrameScene
+from .flatten import SLOTS, TEXGEN_MODES, FrameScene
 
 DIFFUSE, EMISSIVE, SPECULAR, SHININESS, AMBIENT, OCCLUSION, METALLIC_ROUGHNESS = \
     range(len(SLOTS))
@@ -95,6 +95,34 @@ def _texcoords(frame, tri, u, v):
         return np.zeros((len(tri), 2))
     c = uv[tri]
     return c[:, 0] * (1.0 - u - v)[:, None] + c[:, 1] * u[:, None] + c[:, 2] * v[:, None]
+
+
+def generated_texcoords(frame: FrameScene, points, normals, modes) -> np.ndarray:
+    """(k, 2) texture coordinates of TextureCoordinateGenerator camera-space modes
+    (ISO/IEC 19775-1 18.4.8) at world points and unit normals (k, 3); ``modes`` (k,)
+    indexes :data:`~x3dtrace.flatten.TEXGEN_MODES`.
+
+    In camera space (x right, y up, the eye at 0 looking down −z): SPHERE is the
+    sphere map of the reflected view vector r, (rx/m + ½, ry/m + ½) with
+    m = 2·√(rx² + ry² + (rz + 1)²); CAMERASPACENORMAL, CAMERASPACEPOSITION,
+    CAMERASPACEREFLECTIONVECTOR and COORD-EYE take x and y of the normal, the
+    position, r and the position.
+    """
+    basis = frame.camera.basis
+    position = (points - frame.camera.position) @ basis
+    normal = normals @ basis
+    view = tf.unitize(position)
+    r = view - 2.0 * np.einsum("ij,ij->i", normal, view)[:, None] * normal
+    m = 2.0 * np.sqrt(r[:, 0] ** 2 + r[:, 1] ** 2 + (r[:, 2] + 1.0) ** 2)
+    sphere = np.stack([r[:, 0], r[:, 1]], axis=1) / np.where(m > 0, m, 1.0)[:, None] + 0.5
+    choices = {"SPHERE": sphere, "CAMERASPACENORMAL": normal[:, :2],
+               "CAMERASPACEPOSITION": position[:, :2],
+               "CAMERASPACEREFLECTIONVECTOR": r[:, :2], "COORD-EYE": position[:, :2]}
+    out = np.zeros((len(points), 2))
+    for name, st in choices.items():
+        sel = modes == TEXGEN_MODES.index(name)
+        out[sel] = st[sel]
+    return out
 
 
 def footprint(frame: FrameScene, tri, points, origins, directions, diff: Differentials):
@@ -178,6 +206,13 @@ def surface(frame: FrameScene, points: np.ndarray, directions: np.ndarray, tri: 
         size = None
         if diff is not None and origins is not None:
             size = footprint(frame, tri, points, origins, raw_directions, diff)
+        texgen = mat.texgen[shape]
+        if texgen.any():
+            generated = np.flatnonzero(texgen)
+            st[generated] = generated_texcoords(frame, points[generated],
+                                                normals[generated], texgen[generated])
+            if size is not None:
+                size[generated] = 0.0          # no footprint: the finest level
         diffuse, specular, emissive = diffuse.copy(), specular.copy(), emissive.copy()
         for slot in range(slots.shape[1]):
             for index in np.unique(slots[:, slot]):

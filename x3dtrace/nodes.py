@@ -186,6 +186,10 @@ declare("MultiTexture", "texture", [
     f(F.MFString, "mode", ()), f(F.MFString, "source", ()), f(F.MFNode, "texture"),
     f(F.SFString, "description", "")], roles={"texture"})
 declare("MultiTextureCoordinate", "texCoord", [f(F.MFNode, "texCoord")])
+# COORD (and Castle's BOUNDS) at tessellation (tessellate.py); the camera-space modes
+# per hit (materials.py); the others warn and use the default mapping.
+declare("TextureCoordinateGenerator", "texCoord", [
+    f(F.SFString, "mode", "SPHERE"), f(F.MFFloat, "parameter", ())])
 declare("MultiTextureTransform", "textureTransform", [f(F.MFNode, "textureTransform")])
 # Boundary modes are honoured (flatten.py); filters, mip generation, anisotropy and
 # compression are the renderer's choice (x3dtrace always filters trilinearly).

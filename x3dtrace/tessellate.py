@@ -293,16 +293,30 @@ def _child_array(node, values, field, child_field):
     return np.asarray(values.get(child, child_field), dtype=np.float64), child
 
 
-def _texcoords(node, values):
-    """(t, 2) float64 explicit texture coordinates of a geometry node, or None.
-
-    A MultiTextureCoordinate gives its first stage; a TextureCoordinateGenerator
-    (not modelled) gives None, the default mapping."""
-    child = values.get(node, "texCoord")
+def texcoord_node(node, values):
+    """The node giving a geometry's texture coordinates (a MultiTextureCoordinate's
+    first stage), or None."""
+    child = values.get(node, "texCoord") if "texCoord" in node.values else None
     if child is not None and child.type_name == "MultiTextureCoordinate":
         stages = values.get(child, "texCoord")
         child = stages[0] if stages else None
-    if child is None or child.type_name != "TextureCoordinate":
+    return child
+
+
+def _texcoords(node, values):
+    """(t, 2) float64 explicit texture coordinates of a geometry node, or None (the
+    default mapping).  A TextureCoordinateGenerator in COORD mode gives the local
+    vertex coordinates' x and y (ISO/IEC 19775-1 18.4.8), indexed like ``coord``;
+    Castle's BOUNDS is the default mapping; camera-space modes are applied per hit."""
+    child = texcoord_node(node, values)
+    if child is None:
+        return None
+    if child.type_name == "TextureCoordinateGenerator":
+        if str(values.get(child, "mode")).upper() == "COORD" and "coord" in node.values:
+            points, _ = _child_array(node, values, "coord", "point")
+            return None if points is None else np.ascontiguousarray(points[:, :2])
+        return None
+    if child.type_name != "TextureCoordinate":
         return None
     return np.asarray(values.get(child, "point"), dtype=np.float64)
 
