@@ -78,7 +78,7 @@ def shade_surface(frame: FrameScene, tables: ShadingTables, s,
     """Compiled :func:`x3dtrace.shade.shade`: linear RGB (k, 3) of a Surface."""
     out = np.empty((len(s.shape), 3))
     n_lights = len(tables.kind)
-    vis = visibility if visibility is not None else np.ones((0, n_lights))
+    vis = visibility if visibility is not None else np.ones((1, n_lights))   # all visible
     share = np.array([light.shadow_intensity if light.shadows else 0.0
                       for light in frame.lights], np.float64).reshape(n_lights)
     _shade(s.points, s.normals, s.view, s.shape, s.lit, s.diffuse, s.specular, s.emissive,
@@ -148,11 +148,13 @@ def pack_lights(tables: ShadingTables, shadow_share: np.ndarray) -> np.ndarray:
 
 @njit(nogil=True, inline="always")
 def _light_sum(s, nx, ny, nz, vx, vy, vz, px, py, pz, odr, odg, odb, osr, osg, osb, oar, oag,
-               oab, exponent, vis, i, lk, lf, scope):  # pragma: no cover (compiled)
+               oab, exponent, vis, vi, lk, lf, scope):  # pragma: no cover (compiled)
     """Σ over lights of on·att·spot·IL·(amb + dif + spec) at one point (X3D-NOTES 1.1).
 
     N, V, P, OD, OS, Oa as scalars (few enough arguments for numba to inline the
-    call, which keeps them in registers); vis : (k, L) or (0, L).
+    call, which keeps them in registers); vis[vi] : (L,) visibility of each light
+    (a lights' share ``lf[:, _SHADOW]`` is 0 unless it casts shadows, so an all-ones
+    row leaves every term exactly as it is).
     """
     r = 0.0
     g = 0.0
@@ -198,10 +200,11 @@ def _light_sum(s, nx, ny, nz, vx, vy, vz, px, py, pz, odr, odg, odb, osr, osg, o
             spec = n_dot_h ** exponent if osr != 0.0 or osg != 0.0 or osb != 0.0 else 0.0
             kd = lf[j, _INTENSITY] * n_dot_l
             ks = lf[j, _INTENSITY] * spec
-            if vis.shape[0] > 0 and lf[j, _SHADOW] > 0.0:
-                share = 1.0 - lf[j, _SHADOW] * (1.0 - vis[i, j])
-                kd *= share
-                ks *= share
+            # Unconditional (1.0 when the share is 0 or the light visible): a branch here
+            # brings back the per-hit reference counting (see the loop above).
+            share = 1.0 - lf[j, _SHADOW] * (1.0 - vis[vi, j])
+            kd *= share
+            ks *= share
             ia = lf[j, _AMBIENT]
             r += factor * lf[j, _COLOR] * (ia * odr * oar + kd * odr + ks * osr)
             g += factor * lf[j, _COLOR + 1] * (ia * odg * oag + kd * odg + ks * osg)
@@ -212,19 +215,21 @@ def _light_sum(s, nx, ny, nz, vx, vy, vz, px, py, pz, odr, odg, odb, osr, osg, o
 @njit(nogil=True, cache=True)
 def _shade(points, normals, view, shape, lit, diffuse, specular, emissive, ambient, shininess,
            occlusion, lk, lf, scope, vis, out):  # pragma: no cover (compiled)
-    for i in range(shape.shape[0]):
-        if not lit[i]:
+    vstep = 1 if vis.shape[0] > 1 else 0      # one row: the same visibility for all
+    for i in range(shape.shape[0]):           # no ``continue``: see _light_sum
+        if lit[i]:
+            r, g, b = _light_sum(
+                shape[i], normals[i, 0], normals[i, 1], normals[i, 2], view[i, 0], view[i, 1],
+                view[i, 2], points[i, 0], points[i, 1], points[i, 2], diffuse[i, 0],
+                diffuse[i, 1], diffuse[i, 2], specular[i, 0], specular[i, 1], specular[i, 2],
+                ambient[i, 0], ambient[i, 1], ambient[i, 2], 128.0 * shininess[i], vis,
+                i * vstep, lk, lf, scope)
+            occ = occlusion[i]
+            out[i, 0] = emissive[i, 0] + occ * r
+            out[i, 1] = emissive[i, 1] + occ * g
+            out[i, 2] = emissive[i, 2] + occ * b
+        else:
             out[i, 0], out[i, 1], out[i, 2] = diffuse[i, 0], diffuse[i, 1], diffuse[i, 2]
-            continue
-        r, g, b = _light_sum(
-            shape[i], normals[i, 0], normals[i, 1], normals[i, 2], view[i, 0], view[i, 1],
-            view[i, 2], points[i, 0], points[i, 1], points[i, 2], diffuse[i, 0], diffuse[i, 1],
-            diffuse[i, 2], specular[i, 0], specular[i, 1], specular[i, 2], ambient[i, 0],
-            ambient[i, 1], ambient[i, 2], 128.0 * shininess[i], vis, i, lk, lf, scope)
-        occ = occlusion[i]
-        out[i, 0] = emissive[i, 0] + occ * r
-        out[i, 1] = emissive[i, 1] + occ * g
-        out[i, 2] = emissive[i, 2] + occ * b
 
 
 def shade_opaque(frame: FrameScene, tables: ShadingTables, points, directions, tri, u, v, ng,
@@ -248,7 +253,7 @@ def _shade_opaque(points, dirs, tri, u, v, ng, normals, colors, tri_shape, m_dif
                   m_specular, m_emissive, m_ambient, m_shininess, m_lit, m_solid, m_has_color,
                   lk, lf, scope, out):  # pragma: no cover (compiled)
     have_colors = colors.shape[0] > 0
-    no_vis = np.zeros((0, lk.shape[0]))
+    all_visible = np.ones((1, lk.shape[0]))
     for i in range(tri.shape[0]):
         t = tri[i]
         s = tri_shape[t]
@@ -265,17 +270,17 @@ def _shade_opaque(points, dirs, tri, u, v, ng, normals, colors, tri_shape, m_dif
             odb = w0 * colors[t, 0, 2] + w1 * colors[t, 1, 2] + w2 * colors[t, 2, 2]
         else:
             odr, odg, odb = m_diffuse[s, 0], m_diffuse[s, 1], m_diffuse[s, 2]
-        if not m_lit[s]:
+        if m_lit[s]:                        # no ``continue``: see _light_sum
+            oa = m_ambient[s]
+            r, g, b = _light_sum(
+                s, nx, ny, nz, -dx, -dy, -dz, points[i, 0], points[i, 1], points[i, 2], odr,
+                odg, odb, m_specular[s, 0], m_specular[s, 1], m_specular[s, 2], oa, oa, oa,
+                128.0 * m_shininess[s], all_visible, 0, lk, lf, scope)
+            out[i, 0] = m_emissive[s, 0] + r
+            out[i, 1] = m_emissive[s, 1] + g
+            out[i, 2] = m_emissive[s, 2] + b
+        else:
             out[i, 0], out[i, 1], out[i, 2] = odr, odg, odb
-            continue
-        oa = m_ambient[s]
-        r, g, b = _light_sum(
-            s, nx, ny, nz, -dx, -dy, -dz, points[i, 0], points[i, 1], points[i, 2], odr, odg,
-            odb, m_specular[s, 0], m_specular[s, 1], m_specular[s, 2], oa, oa, oa,
-            128.0 * m_shininess[s], no_vis, i, lk, lf, scope)
-        out[i, 0] = m_emissive[s, 0] + r
-        out[i, 1] = m_emissive[s, 1] + g
-        out[i, 2] = m_emissive[s, 2] + b
 
 
 def shade_primary(frame: FrameScene, tables: ShadingTables, hits, directions, origins,
@@ -318,10 +323,10 @@ def _shade_primary(t_hit, tri, geom, u, v, ng, dirs, origins, eye, near, normals
     have_origins = origins.shape[0] > 0
     have_depth = out_depth.shape[0] > 0
     have_sky = sky.shape[0] > 0
-    no_vis = np.zeros((0, lk.shape[0]))
+    all_visible = np.ones((1, lk.shape[0]))
     limit = 3.4028234663852886e38
     n_culled = 0
-    for i in range(t_hit.shape[0]):
+    for i in range(t_hit.shape[0]):      # one ``continue``, after _light_sum (see there)
         k = offset + i
         t = tri[i]
         if geom[i] >= 0:
@@ -356,7 +361,7 @@ def _shade_primary(t_hit, tri, geom, u, v, ng, dirs, origins, eye, near, normals
                     r, g, b = _light_sum(
                         s, nx, ny, nz, -dx, -dy, -dz, px, py, pz, odr, odg, odb,
                         m_specular[s, 0], m_specular[s, 1], m_specular[s, 2], oa, oa, oa,
-                        128.0 * m_shininess[s], no_vis, i, lk, lf, scope)
+                        128.0 * m_shininess[s], all_visible, 0, lk, lf, scope)
                     r += m_emissive[s, 0]
                     g += m_emissive[s, 1]
                     b += m_emissive[s, 2]
