@@ -520,6 +520,16 @@ class _TextureTable:
         if name == "ImageTexture":
             # URLs resolve against the file the node is in (a string scene: its base_dir).
             return self.image(get("url"), node, repeat_s, repeat_t)
+        if name == "MovieTexture":
+            base = Path(self.roots[0]) if node.loc.path == "<string>" else \
+                Path(node.loc.path).parent
+            path = tx.resolve_texture_url(get("url"), base, self.roots, node.loc, node.label())
+            timing = {k: get(f) for k, f in (
+                ("loop", "loop"), ("speed", "speed"), ("start_time", "startTime"),
+                ("stop_time", "stopTime"), ("pause_time", "pauseTime"),
+                ("resume_time", "resumeTime"))}
+            return self.cache.movie_texture(path, timing, self.values.time, repeat_s, repeat_t,
+                                            node.loc, node.label())
         if name == "PixelTexture":
             image = tx.pixel_texture_image(get("image"))
             # An empty PixelTexture: as if there were no texture.

@@ -180,6 +180,17 @@ declare("TextureTransform", "textureTransform", [
     f(F.SFVec2f, "center", (0, 0)), f(F.SFFloat, "rotation", 0.0), f(F.SFVec2f, "scale", (1, 1)),
     f(F.SFVec2f, "translation", (0, 0))])
 declare("TextureCoordinate", "texCoord", [f(F.MFVec2f, "point", ())])
+declare("MovieTexture", "texture", [
+    f(F.MFString, "url", ()), f(F.SFBool, "repeatS", True, I), f(F.SFBool, "repeatT", True, I),
+    f(F.SFNode, "textureProperties", access=I), f(F.SFString, "description", ""),
+    f(F.SFBool, "loop", False), f(F.SFFloat, "speed", 1.0), f(F.SFFloat, "pitch", 1.0),
+    f(F.SFFloat, "gain", 1.0), f(F.SFBool, "enabled", True),
+    f(F.SFTime, "startTime", 0.0), f(F.SFTime, "stopTime", 0.0),
+    f(F.SFTime, "pauseTime", 0.0), f(F.SFTime, "resumeTime", 0.0),
+    f(F.SFBool, "load", True), f(F.SFBool, "autoRefresh", False),
+    f(F.SFTime, "autoRefreshTimeLimit", 3600.0), f(F.SFTime, "duration_changed", -1.0, O),
+    f(F.SFTime, "elapsedTime", 0.0, O), f(F.SFBool, "isActive", False, O),
+    f(F.SFBool, "isPaused", False, O)], roles={"texture"})
 # Multitexturing: the first stage is drawn (flatten.py, tessellate.py).
 declare("MultiTexture", "texture", [
     f(F.SFFloat, "alpha", 1.0), f(F.SFColor, "color", (1, 1, 1)), f(F.MFString, "function", ()),

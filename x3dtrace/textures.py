@@ -304,6 +304,36 @@ class TextureCache:
     def __init__(self):
         self._entries: dict = {}
 
+    def movie_texture(self, path: Path | None, node_values: dict, time: float, repeat_s,
+                      repeat_t, loc, label) -> Texture | None:
+        """The frame of a MovieTexture shown at scene ``time`` (:mod:`x3dtrace.movies`);
+        a magenta checker if the file cannot be read, None without imageio-ffmpeg."""
+        from . import movies
+
+        if not movies.available():
+            warn("MovieTexture needs the video extra (pip install 'x3dtrace[video]'); "
+                 "the shape is drawn untextured", loc, label, "url")
+            return None
+        if path is None:
+            return missing_texture(repeat_s, repeat_t)
+        stat = os.stat(path)
+        file_key = (str(path), stat.st_mtime_ns, stat.st_size)
+        try:
+            movie = self._entries.get(("movie",) + file_key)
+            if movie is None:
+                movie = self._entries[("movie",) + file_key] = movies.info(path, loc, label)
+            index = movies.frame_index(movie, time, **node_values)
+            key = ("frame",) + file_key + (index, repeat_s, repeat_t)
+            texture = self._entries.get(key)
+            if texture is None:
+                texture = Texture.from_array(movies.read_frame(path, movie, index, loc, label),
+                                             repeat_s, repeat_t, f"{path.name}#{index}")
+                self._entries[key] = texture
+        except X3DError as exc:
+            warn(f"{exc.reason}; shown as a magenta checker", loc, label, "url")
+            return missing_texture(repeat_s, repeat_t)
+        return texture
+
     def image_texture(self, path: Path | None, repeat_s, repeat_t, loc, label) -> Texture:
         if path is None:
             return missing_texture(repeat_s, repeat_t)
