@@ -142,6 +142,7 @@ class ShapeInstance:
     scoped_lights: tuple[int, ...]
     segments: int = 0
     n_triangles: int = 0
+    clip_planes: tuple[int, ...] = ()     # indices into FrameScene.clip_planes
 
 
 #: The panorama faces of a Background, in the order :attr:`Background.faces` keeps
@@ -185,6 +186,10 @@ class FrameScene:
     texture_mode: str = "modulate"
     lines: object = None          # overlay.WorldLines: line and point geometry
     texture_filter: str = "trilinear"
+    #: ClipPlanes: (k, 4) float64 world planes (unit normals; kept where n·p + d ≥ 0)
+    #: and which shapes each clips, (n_shapes, k) bool.
+    clip_planes: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 4)))
+    shape_clip: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0), bool))
 
 
 #: Default silhouette error target of the adaptive tessellation, in pixels.  The
@@ -232,6 +237,7 @@ class _Collect:
     warned: set = dataclasses.field(default_factory=set)
     viewer: Camera | None = None     # for LOD and Billboard; None in the first pass
     view_dependent: bool = False     # the scene has LOD or Billboard nodes
+    clip_planes: list = dataclasses.field(default_factory=list)   # (4,) world planes
 
 
 def _light(node: Node, values: FieldValues, world: np.ndarray) -> Light:
@@ -270,7 +276,7 @@ def _light(node: Node, values: FieldValues, world: np.ndarray) -> Light:
 
 
 def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[str, ...],
-           c: _Collect, in_inline: bool):
+           c: _Collect, in_inline: bool, clips: tuple[int, ...] = ()):
     name = node.type_name
     get = lambda f: c.values.get(node, f)  # noqa: E731
     roles = node.type.roles
@@ -279,7 +285,8 @@ def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[s
     if "shape" in roles:
         geometry = get("geometry")
         if geometry is not None:
-            c.shapes.append(ShapeInstance(node, geometry, world, path + (node.label(),), scoped))
+            c.shapes.append(ShapeInstance(node, geometry, world, path + (node.label(),), scoped,
+                                          clip_planes=clips))
         return
     if "viewpoint" in roles and not in_inline:
         c.viewpoints.append((node, world))
@@ -318,10 +325,37 @@ def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[s
             if not c.lights[-1][1]:
                 local.append(len(c.lights) - 1)
     local = tuple(local)
+    clips = clips + _clip_planes(children, world, c)
     path = path + (node.label(),)
     inline = in_inline or "inline" in roles
     for child in children:
-        _visit(child, world, local, path, c, inline)
+        _visit(child, world, local, path, c, inline, clips)
+
+
+def _clip_planes(children, world: np.ndarray, c: _Collect) -> tuple[int, ...]:
+    """Register the enabled ClipPlanes among ``children`` (they clip their group's
+    geometry, ISO/IEC 19775-1 11.4.1); their indices into ``c.clip_planes``.
+
+    A plane (a, b, c, d) keeps local points with a·x + b·y + c·z + d ≥ 0; in world
+    space it is plane · world⁻¹, scaled to a unit normal.
+    """
+    found = []
+    for child in children:
+        if child.type_name != "ClipPlane" or not c.values.get(child, "enabled"):
+            continue
+        plane = np.asarray(c.values.get(child, "plane"), float)
+        try:
+            world_plane = plane @ np.linalg.inv(world)
+        except np.linalg.LinAlgError:
+            continue                                  # a collapsed group: nothing to clip
+        norm = np.linalg.norm(world_plane[:3])
+        if norm == 0 or not np.isfinite(norm):
+            warn("a plane with a zero normal clips nothing; ignored", child.loc,
+                 child.label(), "plane")
+            continue
+        c.clip_planes.append(world_plane / norm)
+        found.append(len(c.clip_planes) - 1)
+    return tuple(found)
 
 
 def _lod_level(node: Node, children, world, c: _Collect):
@@ -377,8 +411,9 @@ def _root_group(graph: SceneGraph, c: _Collect):
             c.lights.append((_light(node, c.values, tf.IDENTITY), bool(c.values.get(node, "global"))))
             if not c.lights[-1][1]:
                 local.append(len(c.lights) - 1)
+    clips = _clip_planes(graph.roots, tf.IDENTITY, c)
     for node in graph.roots:
-        _visit(node, tf.IDENTITY, tuple(local), (), c, False)
+        _visit(node, tf.IDENTITY, tuple(local), (), c, False, clips)
 
 
 # -- camera, background ------------------------------------------------------------------
@@ -957,7 +992,11 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
         world = cache.world_mesh(instances, local_meshes, uv_matrices,
                                  lambda: _world_mesh(instances, local_meshes, n, uv_matrices))
     background = _background(c, table, camera, size)
+    clip_planes = np.array(c.clip_planes, float).reshape(-1, 4)
+    shape_clip = np.zeros((n, len(clip_planes)), bool)
+    for index, inst in enumerate(instances):
+        shape_clip[index, list(inst.clip_planes)] = True
     return FrameScene(world, materials, tuple(instances), tuple(lights), scope, camera,
                       background, values.time, tuple(table.textures), _fog(c),
                       options.texture_mode, _join_lines(line_parts),
-                      options.texture_filter)
+                      options.texture_filter, clip_planes, shape_clip)

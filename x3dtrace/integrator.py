@@ -118,11 +118,23 @@ class _Rays:
         self.t0 = np.where(near_mask, np.maximum(t_total, t_near), t_total)
 
 
-def _classify(frame, h, d, t_total, t_near):
-    """(culled, near): hits to pass through (near plane, back faces of solid shapes)."""
+def clipped(frame: FrameScene, tri: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(m,) bool: hits at world ``points`` on triangles ``tri`` that a ClipPlane of
+    their shape removes (n·p + d < 0)."""
+    planes = frame.clip_planes
+    if len(planes) == 0 or len(tri) == 0:
+        return np.zeros(len(tri), bool)
+    side = points @ planes[:, :3].T + planes[:, 3]                  # (m, k)
+    return ((side < 0) & frame.shape_clip[frame.mesh.tri_shape[tri]]).any(axis=1)
+
+
+def _classify(frame, h, d, t_total, t_near, points):
+    """(culled, near): hits to pass through (near plane, back faces of solid shapes,
+    geometry a ClipPlane removes)."""
     near = t_total < t_near
     back = np.einsum("ij,ij->i", h.ng, d) > 0
-    return near | (back & frame.materials.solid[frame.mesh.tri_shape[h.tri]]), near
+    culled = near | (back & frame.materials.solid[frame.mesh.tri_shape[h.tri]])
+    return culled | clipped(frame, h.tri, points), near
 
 
 def trace(frame: FrameScene, accel: Accelerator, origins, directions, t_near: float,
@@ -137,7 +149,7 @@ def trace(frame: FrameScene, accel: Accelerator, origins, directions, t_near: fl
     h = rays.cast(accel, t_far)
     for layer in range(max_layers):
         ray, d, points, t_total = rays.hits(h)
-        culled, near = _classify(frame, h, d, t_total, t_near)
+        culled, near = _classify(frame, h, d, t_total, t_near, points)
         keep = ~culled
         parts.append((ray[keep], h.tri[keep], h.u[keep], h.v[keep], points[keep], h.ng[keep],
                       t_total[keep]))
@@ -164,7 +176,7 @@ def shadow_visibility(frame: FrameScene, accel: Accelerator, points, ng, d, shap
     mat = frame.materials
     vis = np.ones((len(points), len(lights)))
     origin = _beyond(points, ng, -d, accel.origin)          # the side the ray came from
-    simple = not (mat.translucent.any() or (~mat.cast_shadow).any())
+    simple = not (mat.translucent.any() or (~mat.cast_shadow).any() or len(frame.clip_planes))
     for j, light in enumerate(lights):
         if not light.shadows:
             continue
@@ -196,6 +208,9 @@ def _transmittance(frame, accel, origins, directions, t_max, max_layers):
         ray = live[h.ray]
         shape = frame.mesh.tri_shape[h.tri]
         a = np.where(mat.cast_shadow[shape], alpha_at(frame, h.tri, h.u, h.v), 0.0)
+        if len(frame.clip_planes):              # clipped-away geometry casts no shadow
+            a = np.where(clipped(frame, h.tri, o[h.ray] + h.t[:, None] * directions[ray]),
+                         0.0, a)
         trans[ray] *= 1.0 - a
         go = trans[ray] > MIN_TRANSMITTANCE
         if not go.any():
@@ -243,7 +258,7 @@ def shade_rays(frame: FrameScene, accel: Accelerator, tables: ShadingTables | No
     h = rays.cast(accel, camera.far)
     for layer in range(max_layers):
         ray, d, points, t_total = rays.hits(h)
-        culled, near = _classify(frame, h, d, t_total, camera.near)
+        culled, near = _classify(frame, h, d, t_total, camera.near, points)
         visible = np.flatnonzero(~culled)
         go_on = culled
         if len(visible):
@@ -278,7 +293,7 @@ def opaque_and_plain(frame: FrameScene) -> bool:
     per ray, shaded from per-shape values alone (the compiled fast path)."""
     mat = frame.materials
     return (not mat.translucent.any() and not (mat.texture >= 0).any() and frame.fog is None
-            and not mat.physical.any()
+            and not mat.physical.any() and len(frame.clip_planes) == 0
             and not any(light.shadows for light in frame.lights))
 
 

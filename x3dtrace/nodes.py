@@ -99,6 +99,8 @@ declare("Transform", "children", _BBOX + _CHILDREN + [
     f(F.SFVec3f, "center", (0, 0, 0)), f(F.SFRotation, "rotation", (0, 0, 1, 0)),
     f(F.SFVec3f, "scale", (1, 1, 1)), f(F.SFRotation, "scaleOrientation", (0, 0, 1, 0)),
     f(F.SFVec3f, "translation", (0, 0, 0))], roles={"grouping"})
+declare("ClipPlane", "children", [f(F.SFBool, "enabled", True),
+                                  f(F.SFVec4f, "plane", (0, 1, 0, 0))])
 declare("Switch", "children", _BBOX + _CHILDREN + [f(F.SFInt32, "whichChoice", -1)],
         roles={"grouping"})
 declare("Collision", "children", _BBOX + _CHILDREN + [

@@ -102,4 +102,4 @@ def test_node_table_derives_status_from_the_declarations():
     assert status["TwoSidedMaterial"] == table.UNSUPPORTED
     assert status["PhysicalMaterial"] == table.RENDERED
     missing = [n for names in table.undeclared().values() for n in names]
-    assert "ClipPlane" in missing and "Text" not in missing and "Billboard" not in missing
+    assert "Layer" in missing and "Text" not in missing and "Billboard" not in missing
