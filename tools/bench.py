@@ -11,7 +11,8 @@ repository).  For each: render ÷ bare embreex cast of the same primary rays
 ≤ 3), with its load (XML parse and field conversion) timed apart.  Each
 figure is the median of ``--repeats`` inside x3dtrace.bench (warm renders: the
 Scene reuses an unchanged frame's Embree scene), and build + render is a cold
-render of a fresh Scene of the parsed graph; ``--runs`` repeats
+render of a fresh Scene of the parsed graph, each render paired with a bare
+cast (or build + cast) right after it and the ratio taken per pair; ``--runs`` repeats
 the whole measurement and reports the median of the runs, because the machine
 may be shared (the load average is printed with the figures).
 """
@@ -33,7 +34,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import x3dtrace  # noqa: E402
+from x3dtrace import accel  # noqa: E402
 from x3dtrace.bench import bench  # noqa: E402
+from x3dtrace.render import sample_offsets  # noqa: E402
 from x3dtrace.scene import Scene  # noqa: E402
 
 RENDER_TARGET = 1.6
@@ -103,17 +106,23 @@ def run_once(size, repeats, tmp: Path, log=print) -> dict:
     # renders of an unchanged frame).  Build + render is a cold render: a fresh Scene of
     # the parsed graph, so IndexedFaceSet → triangles and normals, flatten, Embree build,
     # cast and shade are all paid.
-    cold = []
+    # Each cold render is followed by a bare build + cast of the same triangles and rays,
+    # and the figure is the median of those pairs' ratios.
+    cold, pairs = [], []
     for _ in range(max(1, repeats // 2)):
         fresh = Scene(scene.graph)
         t0 = time.perf_counter()
         r = fresh.render_result(w, h, spp=1)
         cold.append((time.perf_counter() - t0, r.timings))
+        _, directions = r.frame.camera.primary_rows(0, h, w, h, sample_offsets(1))
+        build, cast = accel.bare_cast(r.frame.mesh.positions - r.frame.camera.position,
+                                      r.frame.mesh.triangles,
+                                      np.ascontiguousarray(directions, dtype=np.float32))
+        pairs.append(cold[-1][0] / (build + cast))
     cold_s = statistics.median(c[0] for c in cold)
     result["cold_render_s"] = cold_s
     result["cold_stages_s"] = {k: statistics.median(c[1][k] for c in cold) for k in cold[0][1]}
-    result["cold_over_bare_build_and_cast"] = cold_s / (result["bare_build_s"]
-                                                        + result["bare_cast_s"])
+    result["cold_over_bare_build_and_cast"] = statistics.median(pairs)
     out["mesh1m"] = result
     log(summary("mesh1m", result))
     return out
