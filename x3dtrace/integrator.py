@@ -360,7 +360,7 @@ def _shade_hits(frame, accel, tables, ray, d, points, tri, u, v, ng, origins, di
     ray_origins = (origins[ray] if origins is not None
                    else np.broadcast_to(frame.camera.position, points.shape))
     s = surface(frame, points, unit, tri, u, v, ng, normals=normals, origins=ray_origins,
-                raw_directions=d, diff=diff)
+                raw_directions=d, diff=diff, compiled=tables is not None)
     visibility = shadow_visibility(frame, accel, points, ng, unit, s.shape, max_layers)
     c = shade_physical_into(frame, s, shade_surface(frame, tables, s, visibility),
                             visibility) if tables is not None else shade(frame, s, visibility)

@@ -125,16 +125,23 @@ def generated_texcoords(frame: FrameScene, points, normals, modes) -> np.ndarray
     return out
 
 
-def footprint(frame: FrameScene, tri, points, origins, directions, diff: Differentials):
+def footprint(frame: FrameScene, tri, points, origins, directions, diff: Differentials,
+              compiled: bool = False):
     """(m,) size in texture-coordinate units of each hit's pixel (ray differentials).
 
     The neighbouring pixels' rays are intersected with the hit triangle's plane
     and the offsets mapped to texture space by the triangle's (s, t) gradient.
-    origins (m, 3) and directions (m, 3) are the hits' primary rays.
+    origins (m, 3) and directions (m, 3) are the hits' primary rays; compiled:
+    :func:`x3dtrace.texture_kernels.footprint` computes the same.
     """
     mesh = frame.mesh
     if mesh.texcoords is None:
         return np.zeros(len(tri))
+    if compiled:
+        from . import texture_kernels
+        return texture_kernels.footprint(mesh.positions, mesh.triangles, mesh.texcoords, tri,
+                                         points, origins, directions, diff.do_dx, diff.do_dy,
+                                         diff.dd_dx, diff.dd_dy)
     p = mesh.positions[mesh.triangles[tri]]                        # (m, 3, 3)
     e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
     n = np.cross(e1, e2)
@@ -164,13 +171,14 @@ def footprint(frame: FrameScene, tri, points, origins, directions, diff: Differe
 def surface(frame: FrameScene, points: np.ndarray, directions: np.ndarray, tri: np.ndarray,
             u: np.ndarray, v: np.ndarray, ng: np.ndarray, normals: np.ndarray | None = None,
             origins: np.ndarray | None = None, raw_directions: np.ndarray | None = None,
-            diff: Differentials | None = None) -> Surface:
+            diff: Differentials | None = None, compiled: bool = False) -> Surface:
     """Surface values for hits on triangles ``tri`` (m,) at barycentrics (u, v).
 
     directions : (m, 3) unit ray directions; ng : (m, 3) geometric normals;
     normals : precomputed shading normals (else :func:`shading_normals`);
     origins, raw_directions, diff : the primary rays and their differentials,
-    for filtered texture lookups (without them textures use their finest level).
+    for filtered texture lookups (without them textures use their finest level);
+    compiled : footprints and lookups by :mod:`x3dtrace.texture_kernels` (same values).
     """
     mesh, mat = frame.mesh, frame.materials
     shape = mesh.tri_shape[tri]
@@ -205,7 +213,7 @@ def surface(frame: FrameScene, points: np.ndarray, directions: np.ndarray, tri: 
         st = _texcoords(frame, tri, u, v)
         size = None
         if diff is not None and origins is not None:
-            size = footprint(frame, tri, points, origins, raw_directions, diff)
+            size = footprint(frame, tri, points, origins, raw_directions, diff, compiled)
         texgen = mat.texgen[shape]
         if texgen.any():
             generated = np.flatnonzero(texgen)
@@ -215,13 +223,17 @@ def surface(frame: FrameScene, points: np.ndarray, directions: np.ndarray, tri: 
                 size[generated] = 0.0          # no footprint: the finest level
         diffuse, specular, emissive = diffuse.copy(), specular.copy(), emissive.copy()
         for slot in range(slots.shape[1]):
-            for index in np.unique(slots[:, slot]):
+            column = slots[:, slot]
+            low, high = column.min(), column.max()
+            if high < 0:
+                continue                                    # no texture in this slot
+            for index in ((high,) if low == high else np.unique(column)):
                 if index < 0:
                     continue
-                sel = np.flatnonzero(slots[:, slot] == index)
+                sel = np.arange(m) if low == high else np.flatnonzero(column == index)
                 texture = frame.textures[index]
                 value = texture.sample(st[sel], None if size is None else size[sel],
-                                       frame.texture_filter)
+                                       frame.texture_filter, compiled)
                 rgb = value[:, :3] if value.shape[1] >= 3 else np.repeat(value[:, :1], 3, 1)
                 t_alpha = value[:, -1] if value.shape[1] in (2, 4) else None
                 if slot in (DIFFUSE, EMISSIVE) and physical[sel].any():

@@ -75,14 +75,25 @@ class Texture:
             level.flags.writeable = False
         return Texture(tuple(levels), bool(repeat_s), bool(repeat_t), label)
 
+    @functools.cached_property
+    def packed(self) -> tuple:
+        """The pyramid as one flat array for the compiled lookup (built on first use)."""
+        from .texture_kernels import pack_levels
+        return pack_levels(self.levels)
+
     def sample(self, st: np.ndarray, footprint: np.ndarray | None = None,
-               filter: str = "trilinear") -> np.ndarray:
+               filter: str = "trilinear", compiled: bool = False) -> np.ndarray:
         """(k, c) float64 filtered values at texture coordinates ``st`` (k, 2).
 
         footprint : (k,) size of the hit's pixel in texture-coordinate units
             (None: the finest level, plain bilinear)
         filter : one of :data:`FILTERS` (module docstring)
+        compiled : use :mod:`x3dtrace.texture_kernels` (the same values) for "trilinear"
         """
+        if compiled and filter == "trilinear":
+            from .texture_kernels import trilinear
+            return trilinear(self.packed, self.channels, st, footprint, self.repeat_s,
+                             self.repeat_t)
         if footprint is None:
             return _bilinear(self.levels[0], st, self.repeat_s, self.repeat_t)
         h, w = self.levels[0].shape[:2]
