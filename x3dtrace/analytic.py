@@ -418,7 +418,7 @@ def shade_rays(frame: FrameScene, values, origins, directions,
         sh = shape[hit]
         s = _surface(frame, points, normals[hit], unit[ray], sh)
         visibility = _visibility(frame, values, prepared, points, normals[hit], unit[ray], sh)
-        c = apply_fog(frame, shade(frame, s, visibility), points)
+        c = apply_fog(frame, shade(frame, s, visibility), points, s.shape)
         weight = transmit[ray] * s.alpha
         color[ray] += weight[:, None] * c
         transmit[ray] *= 1.0 - s.alpha

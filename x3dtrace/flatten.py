@@ -143,6 +143,7 @@ class ShapeInstance:
     segments: int = 0
     n_triangles: int = 0
     clip_planes: tuple[int, ...] = ()     # indices into FrameScene.clip_planes
+    local_fog: int = -1                   # index into FrameScene.local_fogs, −1: none
 
 
 #: The panorama faces of a Background, in the order :attr:`Background.faces` keeps
@@ -190,6 +191,10 @@ class FrameScene:
     #: and which shapes each clips, (n_shapes, k) bool.
     clip_planes: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 4)))
     shape_clip: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0), bool))
+    #: LocalFogs (Fog, or None for one with visibilityRange 0) and the one fogging each
+    #: shape, (n_shapes,) int64, −1: the bound Fog.
+    local_fogs: tuple = ()
+    shape_fog: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
 
 
 #: Default silhouette error target of the adaptive tessellation, in pixels.  The
@@ -238,6 +243,7 @@ class _Collect:
     viewer: Camera | None = None     # for LOD and Billboard; None in the first pass
     view_dependent: bool = False     # the scene has LOD or Billboard nodes
     clip_planes: list = dataclasses.field(default_factory=list)   # (4,) world planes
+    local_fogs: list = dataclasses.field(default_factory=list)    # Fog | None
 
 
 def _light(node: Node, values: FieldValues, world: np.ndarray) -> Light:
@@ -276,7 +282,7 @@ def _light(node: Node, values: FieldValues, world: np.ndarray) -> Light:
 
 
 def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[str, ...],
-           c: _Collect, in_inline: bool, clips: tuple[int, ...] = ()):
+           c: _Collect, in_inline: bool, clips: tuple[int, ...] = (), fog: int = -1):
     name = node.type_name
     get = lambda f: c.values.get(node, f)  # noqa: E731
     roles = node.type.roles
@@ -286,7 +292,7 @@ def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[s
         geometry = get("geometry")
         if geometry is not None:
             c.shapes.append(ShapeInstance(node, geometry, world, path + (node.label(),), scoped,
-                                          clip_planes=clips))
+                                          clip_planes=clips, local_fog=fog))
         return
     if "viewpoint" in roles and not in_inline:
         c.viewpoints.append((node, world))
@@ -326,10 +332,21 @@ def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[s
                 local.append(len(c.lights) - 1)
     local = tuple(local)
     clips = clips + _clip_planes(children, world, c)
+    fog = _local_fog(children, world, c, fog)
     path = path + (node.label(),)
     inline = in_inline or "inline" in roles
     for child in children:
-        _visit(child, world, local, path, c, inline, clips)
+        _visit(child, world, local, path, c, inline, clips, fog)
+
+
+def _local_fog(children, world: np.ndarray, c: _Collect, outer: int) -> int:
+    """The LocalFog for this group's geometry (ISO/IEC 19775-1 24.4.3): the first
+    enabled one among ``children``, else the enclosing group's (``outer``)."""
+    for child in children:
+        if child.type_name == "LocalFog" and c.values.get(child, "enabled"):
+            c.local_fogs.append(_fog_of(child, world, c.values))
+            return len(c.local_fogs) - 1
+    return outer
 
 
 def _clip_planes(children, world: np.ndarray, c: _Collect) -> tuple[int, ...]:
@@ -412,8 +429,9 @@ def _root_group(graph: SceneGraph, c: _Collect):
             if not c.lights[-1][1]:
                 local.append(len(c.lights) - 1)
     clips = _clip_planes(graph.roots, tf.IDENTITY, c)
+    fog = _local_fog(graph.roots, tf.IDENTITY, c, -1)
     for node in graph.roots:
-        _visit(node, tf.IDENTITY, tuple(local), (), c, False, clips)
+        _visit(node, tf.IDENTITY, tuple(local), (), c, False, clips, fog)
 
 
 # -- camera, background ------------------------------------------------------------------
@@ -691,10 +709,16 @@ def _texture_transform(shape: Node, values: FieldValues) -> np.ndarray | None:
 
 
 def _fog(c: _Collect) -> Fog | None:
+    """The bound Fog (the first in the main file), or None."""
     if not c.fogs:
         return None
     node, world = c.fogs[0]
-    get = lambda f: c.values.get(node, f)  # noqa: E731
+    return _fog_of(node, world, c.values)
+
+
+def _fog_of(node: Node, world: np.ndarray, values: FieldValues) -> Fog | None:
+    """A Fog or LocalFog node as :class:`Fog` (None: visibilityRange 0, no fog)."""
+    get = lambda f: values.get(node, f)  # noqa: E731
     visibility = float(get("visibilityRange"))
     if visibility < 0:
         raise X3DError(f"must be ≥ 0, got {visibility:g}", node.loc, node.label(),
@@ -996,7 +1020,9 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
     shape_clip = np.zeros((n, len(clip_planes)), bool)
     for index, inst in enumerate(instances):
         shape_clip[index, list(inst.clip_planes)] = True
+    shape_fog = np.array([inst.local_fog for inst in instances], np.int64).reshape(n)
     return FrameScene(world, materials, tuple(instances), tuple(lights), scope, camera,
                       background, values.time, tuple(table.textures), _fog(c),
                       options.texture_mode, _join_lines(line_parts),
-                      options.texture_filter, clip_planes, shape_clip)
+                      options.texture_filter, clip_planes, shape_clip, tuple(c.local_fogs),
+                      shape_fog)

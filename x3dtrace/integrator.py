@@ -293,6 +293,7 @@ def opaque_and_plain(frame: FrameScene) -> bool:
     per ray, shaded from per-shape values alone (the compiled fast path)."""
     mat = frame.materials
     return (not mat.translucent.any() and not (mat.texture >= 0).any() and frame.fog is None
+            and not any(fog is not None for fog in frame.local_fogs)
             and not mat.physical.any() and len(frame.clip_planes) == 0
             and not any(light.shadows for light in frame.lights))
 
@@ -364,7 +365,7 @@ def _shade_hits(frame, accel, tables, ray, d, points, tri, u, v, ng, origins, di
     visibility = shadow_visibility(frame, accel, points, ng, unit, s.shape, max_layers)
     c = shade_physical_into(frame, s, shade_surface(frame, tables, s, visibility),
                             visibility) if tables is not None else shade(frame, s, visibility)
-    return apply_fog(frame, c, points), s.alpha
+    return apply_fog(frame, c, points, s.shape), s.alpha
 
 
 def _background(frame: FrameScene, directions: np.ndarray) -> np.ndarray:

@@ -302,6 +302,9 @@ declare("TextureBackground", "children", _BINDABLE + [
     f(F.MFFloat, "skyAngle", ()), f(F.MFColor, "skyColor", ((0, 0, 0),)),
     f(F.SFFloat, "transparency", 0.0)] + [f(F.SFNode, n + "Texture") for n in (
         "back", "bottom", "front", "left", "right", "top")], roles={"background"})
+declare("LocalFog", "children", [
+    f(F.SFColor, "color", (1, 1, 1)), f(F.SFBool, "enabled", True),
+    f(F.SFString, "fogType", "LINEAR"), f(F.SFFloat, "visibilityRange", 0.0)])
 declare("Fog", "children", _BINDABLE + [
     f(F.SFColor, "color", (1, 1, 1)), f(F.SFString, "fogType", "LINEAR"),
     f(F.SFFloat, "visibilityRange", 0.0)], roles={"fog"})

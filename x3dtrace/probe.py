@@ -305,7 +305,7 @@ def probe_setup(setup: FrameSetup, x: int, y: int, scene_path: str = "") -> Pixe
     c = (shade_physical_into(frame, s, shade_surface(frame, setup.tables, s, visibility),
                              visibility) if setup.tables is not None
          else shade(frame, s, visibility))
-    f0 = fog_factor(frame, h.points[k])
+    f0 = fog_factor(frame, h.points[k], s.shape)
     tri = int(h.tri[k[0]])
     shape = int(s.shape[0])
     inst = frame.shapes[shape]
@@ -321,9 +321,16 @@ def probe_setup(setup: FrameSetup, x: int, y: int, scene_path: str = "") -> Pixe
         shininess=float(s.shininess[0]), occlusion=float(s.occlusion[0]),
         alpha=float(s.alpha[0]), lights=lights, surface_color=c[0],
         fog=None if f0 is None else float(f0[0]),
-        fog_color=None if frame.fog is None else frame.fog.color,
-        fogged=apply_fog(frame, c, h.points[k])[0], physical=bool(s.physical[0]),
+        fog_color=_fog_color(frame, shape),
+        fogged=apply_fog(frame, c, h.points[k], s.shape)[0], physical=bool(s.physical[0]),
         metallic=float(s.metallic[0]), roughness=float(s.roughness[0]), **common)
+
+
+def _fog_color(frame: FrameScene, shape: int):
+    """The colour of the fog on ``shape``: its LocalFog's, else the bound Fog's."""
+    index = int(frame.shape_fog[shape]) if len(frame.shape_fog) else -1
+    fog = frame.local_fogs[index] if index >= 0 else frame.fog
+    return None if fog is None else fog.color
 
 
 def _finish(total: np.ndarray) -> dict:

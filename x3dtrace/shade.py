@@ -192,16 +192,10 @@ def shade_physical_into(frame: FrameScene, s: Surface, color: np.ndarray,
     return color
 
 
-def fog_factor(frame: FrameScene, points: np.ndarray) -> np.ndarray | None:
-    """(m,) f0 of the bound Fog at world points (None: no fog).
-
-    LINEAR (vis − dV)/vis, EXPONENTIAL exp(−dV/(vis − dV)), 0 beyond vis; dV is
-    the eye-to-point distance in the Fog's frame (X3D-NOTES 1.1).
-    """
-    fog = frame.fog
-    if fog is None:
-        return None
-    eye = tf.apply_points(fog.fog_from_world, frame.camera.position[None])[0]
+def _f0(fog, eye_world: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(m,) f0 of one Fog at world points: LINEAR (vis − dV)/vis, EXPONENTIAL
+    exp(−dV/(vis − dV)), 0 beyond vis; dV measured in the fog's frame."""
+    eye = tf.apply_points(fog.fog_from_world, eye_world[None])[0]
     d = np.linalg.norm(tf.apply_points(fog.fog_from_world, points) - eye, axis=1)
     vis = fog.visibility_range
     inside = d < vis
@@ -213,9 +207,42 @@ def fog_factor(frame: FrameScene, points: np.ndarray) -> np.ndarray | None:
     return np.where(inside, f0, 0.0)
 
 
-def apply_fog(frame: FrameScene, color: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """I = IF·(1 − f0) + f0·I for every shaded point, lit or not."""
-    f0 = fog_factor(frame, points)
-    if f0 is None:
+def _fogs_of(frame: FrameScene, shape: np.ndarray | None):
+    """(fog, selection) pairs covering the points: each LocalFog its shapes' points,
+    the bound Fog the rest (fog None: those points are not fogged)."""
+    if shape is None or not len(frame.local_fogs):
+        return [(frame.fog, slice(None))]
+    which = frame.shape_fog[shape]
+    out = [(frame.fog, np.flatnonzero(which < 0))]
+    for k, fog in enumerate(frame.local_fogs):
+        out.append((fog, np.flatnonzero(which == k)))
+    return out
+
+
+def fog_factor(frame: FrameScene, points: np.ndarray,
+               shape: np.ndarray | None = None) -> np.ndarray | None:
+    """(m,) f0 at world points (None: no fog anywhere).
+
+    The bound Fog, or for points of a shape under a LocalFog (``shape`` (m,) gives
+    each point's shape) that LocalFog (X3D-NOTES 1.1 for the formula)."""
+    parts = [(fog, sel) for fog, sel in _fogs_of(frame, shape) if fog is not None]
+    if not parts:
+        return None
+    f0 = np.ones(len(points))
+    for fog, sel in parts:
+        f0[sel] = _f0(fog, frame.camera.position, points[sel])
+    return f0
+
+
+def apply_fog(frame: FrameScene, color: np.ndarray, points: np.ndarray,
+              shape: np.ndarray | None = None) -> np.ndarray:
+    """I = IF·(1 − f0) + f0·I for every shaded point, lit or not (each point with
+    its fog: see :func:`fog_factor`)."""
+    parts = [(fog, sel) for fog, sel in _fogs_of(frame, shape) if fog is not None]
+    if not parts:
         return color
-    return frame.fog.color * (1.0 - f0)[:, None] + f0[:, None] * color
+    out = color.copy()
+    for fog, sel in parts:
+        f0 = _f0(fog, frame.camera.position, points[sel])
+        out[sel] = fog.color * (1.0 - f0)[:, None] + f0[:, None] * color[sel]
+    return out
