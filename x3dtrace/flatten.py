@@ -76,6 +76,8 @@ class Materials:
     physical : PhysicalMaterial (glTF metallic-roughness, :mod:`x3dtrace.shade`);
         its ``diffuse`` is baseColor, and ``metallic``, ``roughness`` apply
     texgen : index into :data:`TEXGEN_MODES` (texture coordinates from the camera)
+    has_back, back_* : the terms back faces use instead (Appearance.backMaterial,
+        TwoSidedMaterial with separateBackColor); the front values otherwise
     """
 
     diffuse: np.ndarray
@@ -96,6 +98,13 @@ class Materials:
     metallic: np.ndarray
     roughness: np.ndarray
     texgen: np.ndarray
+    has_back: np.ndarray
+    back_diffuse: np.ndarray
+    back_specular: np.ndarray
+    back_emissive: np.ndarray
+    back_ambient: np.ndarray
+    back_shininess: np.ndarray
+    back_transparency: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -663,13 +672,7 @@ def _appearance(shape: Node, values: FieldValues, table: _TextureTable) -> dict:
                        transparency=float(get("transparency")))
             slots[0] = table.add(get("emissiveTexture"))
         elif kind == "Material":
-            unit = _unit_fields(material, values, ("shininess", "ambientIntensity",
-                                                   "transparency"))
-            row.update(diffuse=np.asarray(get("diffuseColor"), float),
-                       specular=np.asarray(get("specularColor"), float),
-                       emissive=np.asarray(get("emissiveColor"), float),
-                       ambient=unit["ambientIntensity"], shininess=unit["shininess"],
-                       transparency=unit["transparency"], lit=True,
+            row.update(_phong(material, values, ""), lit=True,
                        occlusion_strength=float(get("occlusionStrength")))
             for k, slot in enumerate(SLOTS):
                 if slot != "metallicRoughness":            # PhysicalMaterial's only
@@ -686,13 +689,44 @@ def _appearance(shape: Node, values: FieldValues, table: _TextureTable) -> dict:
                                 ("occlusion", "occlusionTexture"),
                                 ("metallicRoughness", "metallicRoughnessTexture")):
                 slots[SLOTS.index(slot)] = table.add(get(field))
-        else:
-            # Accepted but not modelled (TwoSidedMaterial): the default Material.
-            row.update(diffuse=_WHITE * 0.8, ambient=0.2, shininess=0.2, lit=True)
+        elif kind == "TwoSidedMaterial":
+            row.update(_phong(material, values, ""), lit=True)
+            if get("separateBackColor"):
+                row.update(_back(_phong(material, values, "back")))
+    if material is not None and material.type_name == "Material" and appearance is not None:
+        back = values.get(appearance, "backMaterial")
+        if back is not None and back.type_name == "Material":
+            row.update(_back(_phong(back, values, "")))
+        elif back is not None:
+            warn(f"a {back.type_name} backMaterial is not drawn (only a Material, like the "
+                 "front one)", back.loc, back.label())
+    for name in ("diffuse", "specular", "emissive", "ambient", "shininess", "transparency"):
+        row.setdefault("back_" + name, row[name])
+    row.setdefault("has_back", False)
     if texture is not None and slots[0] < 0:
         slots[0] = table.add(texture)
     row["texture"] = slots
     return row
+
+
+def _phong(node: Node, values: FieldValues, prefix: str) -> dict:
+    """The Phong terms of a Material (prefix "") or a TwoSidedMaterial's front ("") or
+    back ("back") fields: diffuse, specular, emissive (3,), ambient, shininess,
+    transparency, the scalars clamped to [0, 1] with a warning."""
+    def name(field):
+        return prefix + field[0].upper() + field[1:] if prefix else field
+    unit = _unit_fields(node, values, [name("shininess"), name("ambientIntensity"),
+                                       name("transparency")])
+    return dict(diffuse=np.asarray(values.get(node, name("diffuseColor")), float),
+                specular=np.asarray(values.get(node, name("specularColor")), float),
+                emissive=np.asarray(values.get(node, name("emissiveColor")), float),
+                ambient=unit[name("ambientIntensity")], shininess=unit[name("shininess")],
+                transparency=unit[name("transparency")])
+
+
+def _back(terms: dict) -> dict:
+    """``terms`` (from :func:`_phong`) as the back-face columns of a material row."""
+    return {"back_" + k: v for k, v in terms.items()} | {"has_back": True}
 
 
 def _texture_transform(shape: Node, values: FieldValues) -> np.ndarray | None:
@@ -987,7 +1021,8 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
         alpha_texture = any(table.textures[t].has_alpha for t in row["texture"][:1] if t >= 0)
         row.update(texgen=_texgen(geometry, values))
         row.update(solid=mesh.solid, has_color=mesh.colors is not None, rgba=rgba,
-                   translucent=row["transparency"] > 0 or rgba or alpha_texture,
+                   translucent=max(row["transparency"], row["back_transparency"]) > 0
+                   or rgba or alpha_texture,
                    cast_shadow=bool(values.get(inst.shape, "castShadow")))
         rows.append(row)
         uv_matrices.append(_texture_transform(inst.shape, values))
@@ -1004,7 +1039,10 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
         column("texture", np.int64, len(SLOTS)), column("occlusion_strength", float),
         column("rgba", bool), column("translucent", bool), column("cast_shadow", bool),
         column("physical", bool), column("metallic", float), column("roughness", float),
-        column("texgen", np.int64))
+        column("texgen", np.int64), column("has_back", bool), column("back_diffuse", float, 3),
+        column("back_specular", float, 3), column("back_emissive", float, 3),
+        column("back_ambient", float), column("back_shininess", float),
+        column("back_transparency", float))
     scope = np.zeros((n, len(lights)), bool)
     scope[:, np.array(is_global, bool)] = True
     for index, inst in enumerate(instances):

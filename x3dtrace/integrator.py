@@ -295,6 +295,7 @@ def opaque_and_plain(frame: FrameScene) -> bool:
     return (not mat.translucent.any() and not (mat.texture >= 0).any() and frame.fog is None
             and not any(fog is not None for fog in frame.local_fogs)
             and not mat.physical.any() and len(frame.clip_planes) == 0
+            and not mat.has_back.any()
             and not any(light.shadows for light in frame.lights))
 
 

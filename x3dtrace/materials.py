@@ -186,7 +186,22 @@ def surface(frame: FrameScene, points: np.ndarray, directions: np.ndarray, tri: 
         normals = shading_normals(frame, directions, tri, u, v, ng)
     m = len(tri)
     diffuse = mat.diffuse[shape]
-    alpha = 1.0 - mat.transparency[shape]
+    specular = mat.specular[shape]
+    emissive = mat.emissive[shape]
+    ambient_1 = mat.ambient[shape]
+    shininess = mat.shininess[shape]
+    transparency = mat.transparency[shape]
+    back = mat.has_back[shape] & (np.einsum("ij,ij->i", ng, directions) > 0)
+    if back.any():
+        # Back faces of two-sided shapes with a backMaterial or TwoSidedMaterial.
+        b = shape[back]
+        diffuse, specular, emissive = diffuse.copy(), specular.copy(), emissive.copy()
+        ambient_1, shininess, transparency = ambient_1.copy(), shininess.copy(), \
+            transparency.copy()
+        diffuse[back], specular[back] = mat.back_diffuse[b], mat.back_specular[b]
+        emissive[back], ambient_1[back] = mat.back_emissive[b], mat.back_ambient[b]
+        shininess[back], transparency[back] = mat.back_shininess[b], mat.back_transparency[b]
+    alpha = 1.0 - transparency
     if mesh.colors is not None:
         colored = mat.has_color[shape]
         if np.any(colored):
@@ -201,10 +216,7 @@ def surface(frame: FrameScene, points: np.ndarray, directions: np.ndarray, tri: 
                 a = rgba[with_alpha, 3]
                 # ColorRGBA: its alpha replaces (X3D 3 tables) or multiplies (X_ITE, 4.0).
                 alpha[idx] = a if frame.texture_mode == "replace" else a * alpha[idx]
-    specular = mat.specular[shape]
-    emissive = mat.emissive[shape]
-    ambient = np.repeat(mat.ambient[shape][:, None], 3, axis=1)
-    shininess = mat.shininess[shape]
+    ambient = np.repeat(ambient_1[:, None], 3, axis=1)
     occlusion = np.ones(m)
     physical = mat.physical[shape]
     metallic, roughness = mat.metallic[shape], mat.roughness[shape]

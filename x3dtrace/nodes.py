@@ -164,7 +164,7 @@ declare("TwoSidedMaterial", "material", [
     f(F.SFFloat, "backTransparency", 0.0), f(F.SFColor, "diffuseColor", (0.8, 0.8, 0.8)),
     f(F.SFColor, "emissiveColor", (0, 0, 0)), f(F.SFFloat, "shininess", 0.2),
     f(F.SFBool, "separateBackColor", False), f(F.SFColor, "specularColor", (0, 0, 0)),
-    f(F.SFFloat, "transparency", 0.0)], roles={"material"}, supported=False)
+    f(F.SFFloat, "transparency", 0.0)], roles={"material"})
 for _props in ("LineProperties", "FillProperties", "PointProperties", "AcousticProperties"):
     declare(_props, _props[0].lower() + _props[1:], [], supported=False)
 

@@ -99,7 +99,7 @@ def test_node_table_derives_status_from_the_declarations():
     assert status["TouchSensor"] == table.IGNORED
     assert status["MetadataString"] == table.IGNORED
     assert status["Text"] == status["Extrusion"] == status["Box"] == table.RENDERED
-    assert status["TwoSidedMaterial"] == table.UNSUPPORTED
+    assert status["FillProperties"] == table.UNSUPPORTED
     assert status["PhysicalMaterial"] == table.RENDERED
     missing = [n for names in table.undeclared().values() for n in names]
     assert "Layer" in missing and "Text" not in missing and "Billboard" not in missing
