@@ -432,16 +432,13 @@ def format_pixel(p: PixelProbe) -> str:
     return "\n".join(out + _final_lines(p)) + "\n"
 
 
-def _lit_lines(p: PixelProbe) -> list[str]:
-    out = [f"material   O_D = {vec(p.diffuse_color)}  O_S = {vec(p.specular_color)}  "
-           f"O_E = {vec(p.emissive)}  O_a = {_scalar_or_vec(p.ambient_intensity)}  "
-           f"shininess = {num(p.shininess)} (exponent 128·shininess = {num(p.exponent)})"]
-    if not p.lights:
-        out.append("lights     none")
-    exp = num(p.exponent)
+def _light_lines(p: PixelProbe, intensity_note, terms, contribution: str) -> list[str]:
+    """Each light's block: header, vectors and dot products, shadow, then the model's
+    ``terms(lt, shadow)`` rows and the ``contribution`` line."""
+    out = [] if p.lights else ["lights     none"]
     for lt in p.lights:
         out += ["", f"light {lt.index}    {lt.label} ({lt.kind}): I_L = {vec(lt.color)}, "
-                    f"I = {num(lt.intensity)}, I_a = {num(lt.ambient_intensity)}"]
+                    f"I = {num(lt.intensity)}{intensity_note(lt)}"]
         if not lt.in_scope:
             out.append("  not in this shape's scope: contributes nothing")
             continue
@@ -453,14 +450,26 @@ def _lit_lines(p: PixelProbe) -> list[str]:
             rows.append(("shadow: light let through", f"{num(lt.visibility)} → lit share "
                          f"1 − shadowIntensity × (1 − {num(lt.visibility)}) = "
                          f"{num(lt.lit_share)}"))
-        rows += [("ambient  = I_a × O_D × O_a", vec(lt.ambient)),
-                 (f"diffuse  = I × O_D × (N·L){shadow}", vec(lt.diffuse)),
-                 (f"specular = I × O_S × (N·H)^{exp}{shadow}", vec(lt.specular)),
-                 ("ambient + diffuse + specular", vec(lt.total_terms))]
+        rows += terms(lt, shadow)
         width = max(34, *(len(label) for label, _ in rows))
         out += [f"  {label:<{width}} = {value}" for label, value in rows]
-        out.append(f"  contribution = on·att·spot × I_L × (ambient + diffuse + specular) "
-                   f"= {vec(lt.contribution)}")
+        out.append(f"  contribution = {contribution} = {vec(lt.contribution)}")
+    return out
+
+
+def _lit_lines(p: PixelProbe) -> list[str]:
+    exp = num(p.exponent)
+    out = [f"material   O_D = {vec(p.diffuse_color)}  O_S = {vec(p.specular_color)}  "
+           f"O_E = {vec(p.emissive)}  O_a = {_scalar_or_vec(p.ambient_intensity)}  "
+           f"shininess = {num(p.shininess)} (exponent 128·shininess = {exp})"]
+
+    def terms(lt, shadow):
+        return [("ambient  = I_a × O_D × O_a", vec(lt.ambient)),
+                (f"diffuse  = I × O_D × (N·L){shadow}", vec(lt.diffuse)),
+                (f"specular = I × O_S × (N·H)^{exp}{shadow}", vec(lt.specular)),
+                ("ambient + diffuse + specular", vec(lt.total_terms))]
+    out += _light_lines(p, lambda lt: f", I_a = {num(lt.ambient_intensity)}", terms,
+                        "on·att·spot × I_L × (ambient + diffuse + specular)")
     parts = [vec(lt.contribution) for lt in p.lights if lt.in_scope] or ["0"]
     occ = "" if p.occlusion == 1 else f"{num(p.occlusion)} × "
     sum_text = " + ".join(parts) if not occ else f"{occ}({' + '.join(parts)})"
@@ -475,25 +484,13 @@ def _physical_lines(p: PixelProbe) -> list[str]:
     out = [f"material   PhysicalMaterial: base = {vec(p.diffuse_color)} (linear)  "
            f"metallic m = {num(p.metallic)}  roughness r = {num(p.roughness)}  "
            f"emissive = {vec(p.emissive)}"]
-    if not p.lights:
-        out.append("lights     none")
-    for lt in p.lights:
-        out += ["", f"light {lt.index}    {lt.label} ({lt.kind}): I_L = {vec(lt.color)}, "
-                    f"I = {num(lt.intensity)} (ambientIntensity does not apply)"]
-        if not lt.in_scope:
-            out.append("  not in this shape's scope: contributes nothing")
-            continue
-        shadow = "" if lt.visibility is None else f" × {num(lt.lit_share)}"
-        rows = [("L", vec(lt.L)), ("H = (L + v) / |L + v|", vec(lt.H)),
-                ("N·L", num(lt.n_dot_l)), ("N·H", num(lt.n_dot_h)),
-                ("on·att·spot", num(lt.factor)),
-                (f"diffuse  = I (N·L) (1−m)(1−F)·base/π{shadow}", vec(lt.diffuse)),
+
+    def terms(lt, shadow):
+        return [(f"diffuse  = I (N·L) (1−m)(1−F)·base/π{shadow}", vec(lt.diffuse)),
                 (f"specular = I (N·L) ((1−m)F(0.04) + m·F(base)) D·Vis{shadow}",
                  vec(lt.specular))]
-        width = max(34, *(len(label) for label, _ in rows))
-        out += [f"  {label:<{width}} = {value}" for label, value in rows]
-        out.append(f"  contribution = on·att·spot × I_L × (diffuse + specular) "
-                   f"= {vec(lt.contribution)}   (linear)")
+    out += _light_lines(p, lambda lt: " (ambientIntensity does not apply)", terms,
+                        "on·att·spot × I_L × (diffuse + specular), linear")
     parts = [vec(lt.contribution) for lt in p.lights if lt.in_scope] or ["0"]
     out += ["", f"I_rgb = sRGB(emissive + Σ contributions) = sRGB({vec(p.emissive)} + "
                 f"{' + '.join(parts)})",
