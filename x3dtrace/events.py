@@ -66,6 +66,7 @@ def check(graph: SceneGraph) -> None:
                     warn(message, node.loc, node.label(), "easeInEaseOut")
         except GeometryError as exc:
             raise X3DError(exc.reason, node.loc, node.label(), exc.field) from None
+    _check_skinning(graph)
     for route in graph.routes:
         if route.to_node.type_name == "TimeSensor":
             # Sensors are evaluated in closed form from their file values (a frame
@@ -73,6 +74,27 @@ def check(graph: SceneGraph) -> None:
             warn(f"events into TimeSensor fields are not followed: "
                  f"{route.to_node.label()}.{route.to_field} keeps its value from the file",
                  route.loc, "ROUTE", "toField")
+
+
+def _check_skinning(graph: SceneGraph) -> None:
+    """Warn when an H-Anim humanoid with a skin has animated joints: the skin is drawn
+    in its bind pose (skinCoordIndex/skinCoordWeight skinning is not applied)."""
+    targets = {id(route.to_node) for route in graph.routes}
+    for node in graph.walk():
+        if node.type_name != "HAnimHumanoid" or not node["skin"]:
+            continue
+        stack, seen = list(node["skeleton"]), set()
+        while stack:
+            joint = stack.pop()
+            if id(joint) in seen:
+                continue
+            seen.add(id(joint))
+            if joint.type_name == "HAnimJoint" and id(joint) in targets:
+                warn("its skin is drawn in the bind pose: H-Anim skinning is not applied, "
+                     f"so the skin does not follow animated joints ({joint.label()})",
+                     node.loc, node.label(), "skin")
+                break
+            stack.extend(joint.children_nodes())
 
 
 def _frozen(value, like):

@@ -290,6 +290,11 @@ def _light(node: Node, values: FieldValues, world: np.ndarray) -> Light:
                  node.label(), float(np.clip(get("shadowIntensity"), 0.0, 1.0)))
 
 
+#: Grouping nodes with Transform's fields (translation, rotation, scale, scaleOrientation,
+#: center) and matrix.
+_TRANSFORMS = {"Transform", "HAnimHumanoid", "HAnimJoint", "HAnimSite"}
+
+
 def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[str, ...],
            c: _Collect, in_inline: bool, clips: tuple[int, ...] = (), fog: int = -1):
     name = node.type_name
@@ -317,7 +322,7 @@ def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[s
         return
     if "grouping" not in roles:
         return
-    if name == "Transform":
+    if name in _TRANSFORMS:
         world = world @ tf.transform_matrix(get("translation"), get("rotation"), get("scale"),
                                             get("scaleOrientation"), get("center"))
     elif name == "Billboard":
@@ -325,7 +330,9 @@ def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[s
         if c.viewer is not None:
             world = world @ tf.linear(_billboard_rotation(world, get("axisOfRotation"),
                                                           c.viewer))
-    children = get("children")
+    # A humanoid draws its skeleton and its skin; joints, segments and sites are
+    # lists of nodes inside the skeleton (USE), not drawn again.
+    children = get("skeleton") + get("skin") if name == "HAnimHumanoid" else get("children")
     if name == "Switch":
         choice = get("whichChoice")
         children = (children[choice],) if 0 <= choice < len(children) else ()

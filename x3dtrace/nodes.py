@@ -460,6 +460,37 @@ _DRAG = _POINTING + [f(F.SFBool, "autoOffset", True), f(F.SFVec3f, "trackPoint_c
 _REGION = _SENSOR + [f(F.SFVec3f, "center", (0, 0, 0)), f(F.SFVec3f, "size", (0, 0, 0)),
                      f(F.SFTime, "enterTime", 0.0, O), f(F.SFTime, "exitTime", 0.0, O)]
 _IGNORED = {"sensor"}
+# -- H-Anim (ISO/IEC 19774): joints and sites are transforms, segments groups; the
+# humanoid draws its skeleton and its skin (in the bind pose: skinning is not applied).
+_HANIM_TRANSFORM = [
+    f(F.SFVec3f, "center", (0, 0, 0)), f(F.SFRotation, "rotation", (0, 0, 1, 0)),
+    f(F.SFVec3f, "scale", (1, 1, 1)), f(F.SFRotation, "scaleOrientation", (0, 0, 1, 0)),
+    f(F.SFVec3f, "translation", (0, 0, 0)), f(F.SFString, "name", ""),
+    f(F.SFString, "description", "")]
+declare("HAnimHumanoid", "children", _BBOX + _HANIM_TRANSFORM + [
+    f(F.MFString, "info", ()), f(F.MFRotation, "jointBindingPositions", ()),
+    f(F.MFRotation, "jointBindingRotations", ()), f(F.MFVec3f, "jointBindingScales", ()),
+    f(F.MFNode, "joints"), f(F.SFInt32, "loa", -1), f(F.MFNode, "motions"),
+    f(F.MFBool, "motionsEnabled", ()), f(F.MFNode, "segments"), f(F.MFNode, "sites"),
+    f(F.SFString, "skeletalConfiguration", "BASIC"), f(F.MFNode, "skeleton"),
+    f(F.MFNode, "skin"), f(F.SFNode, "skinBindingCoords"), f(F.SFNode, "skinBindingNormals"),
+    f(F.SFNode, "skinCoord"), f(F.SFNode, "skinNormal"), f(F.SFString, "version", "2.0"),
+    f(F.MFNode, "viewpoints")], roles={"grouping"})
+declare("HAnimJoint", "children", _BBOX + _CHILDREN + _HANIM_TRANSFORM + [
+    f(F.MFNode, "displacers"), f(F.SFRotation, "limitOrientation", (0, 0, 1, 0)),
+    f(F.MFFloat, "llimit", ()), f(F.MFInt32, "skinCoordIndex", ()),
+    f(F.MFFloat, "skinCoordWeight", ()), f(F.MFFloat, "stiffness", (0, 0, 0)),
+    f(F.MFFloat, "ulimit", ())], roles={"grouping"})
+declare("HAnimSegment", "children", _BBOX + _CHILDREN + [
+    f(F.SFVec3f, "centerOfMass", (0, 0, 0)), f(F.SFNode, "coord"),
+    f(F.SFString, "description", ""), f(F.MFNode, "displacers"), f(F.SFFloat, "mass", 0.0),
+    f(F.MFFloat, "momentsOfInertia", (0,) * 9), f(F.SFString, "name", "")],
+    roles={"grouping"})
+declare("HAnimSite", "children", _BBOX + _CHILDREN + _HANIM_TRANSFORM, roles={"grouping"})
+declare("HAnimDisplacer", "displacers", [
+    f(F.MFInt32, "coordIndex", (), I), f(F.SFString, "description", ""),
+    f(F.MFVec3f, "displacements", ()), f(F.SFString, "name", ""), f(F.SFFloat, "weight", 0.0)])
+
 # Scripting: each Script node adds its own declared fields (x3dtrace.script.ScriptType).
 declare("Script", "children", [
     f(F.MFString, "url", ()), f(F.SFBool, "directOutput", False, I),

@@ -454,7 +454,12 @@ class _Loader:
 #: Node fields whose nodes have another default containerField than the field's name.
 _FIELD_CONTAINER = {"addChildren": "children", "removeChildren": "children",
                     "proxy": "children", "backMaterial": "material", "value_nodes": "metadata",
-                    "targetObject": "children"}
+                    "targetObject": "children",
+                    # H-Anim humanoid lists
+                    "skeleton": "children", "skin": "children", "joints": "children",
+                    "segments": "children", "sites": "children", "viewpoints": "children",
+                    "skinCoord": "coord", "skinBindingCoords": "coord",
+                    "skinNormal": "normal", "skinBindingNormals": "normal"}
 #: LoadSensor.watchList takes any node with a url (Inline, textures, sounds).
 _WATCHABLE = {"children", "texture", "source"}
 
