@@ -873,8 +873,9 @@ def _segments(inst: ShapeInstance, values: FieldValues, camera: Camera, size, op
     return tess.segments_for_radius(radius_px, options.tolerance_px, anisotropy)
 
 
-def _world_lines(inst: ShapeInstance, values: FieldValues):
-    """(segments, segment colours, points, point colours) of a line shape, in world space."""
+def _world_lines(inst: ShapeInstance, values: FieldValues, camera: Camera):
+    """(segments, segment colours, points, point colours, segment widths, point sizes)
+    of a line shape, in world space (widths and sizes in pixels)."""
     from .errors import GeometryError
     from .lines import line_mesh
 
@@ -898,7 +899,39 @@ def _world_lines(inst: ShapeInstance, values: FieldValues):
     points = tf.apply_points(m4, lm.points)
     point_colors = (lm.point_colors[:, :3] if lm.point_colors is not None
                     else np.broadcast_to(base, points.shape))
-    return segments, seg_colors, points, point_colors
+    widths = np.full(len(segments), _line_width(appearance, values))
+    sizes = _point_sizes(appearance, values, points, camera)
+    return segments, seg_colors, points, point_colors, widths, sizes
+
+
+def _line_width(appearance: Node | None, values: FieldValues) -> float:
+    """Line width in pixels: LineProperties.linewidthScaleFactor × 1 pixel (0: 1 pixel,
+    the thinnest line), when applied (ISO/IEC 19775-1 12.4.3)."""
+    props = values.get(appearance, "lineProperties") if appearance is not None else None
+    if props is None or not values.get(props, "applied"):
+        return 1.0
+    if int(values.get(props, "linetype")) != 1:
+        warn("line types other than 1 (solid) are drawn solid", props.loc, props.label(),
+             "linetype")
+    return max(1.0, float(values.get(props, "linewidthScaleFactor")))
+
+
+def _point_sizes(appearance: Node | None, values: FieldValues, points: np.ndarray,
+                 camera: Camera) -> np.ndarray:
+    """(m,) point sizes in pixels (ISO/IEC 19775-1 12.4.4): 1 × pointSizeScaleFactor
+    divided by the attenuation a + b·r + c·r² (r the distance from the viewer, the
+    divisor at least 1), clamped to [pointSizeMinValue, pointSizeMaxValue]."""
+    props = values.get(appearance, "pointProperties") if appearance is not None else None
+    if props is None or len(points) == 0:
+        return np.ones(len(points))
+    given = list(np.asarray(values.get(props, "attenuation"), float))
+    a, b, c = (given + [0.0, 0.0, 0.0])[:3] if given else (1.0, 0.0, 0.0)
+    r = np.linalg.norm(points - camera.position, axis=1)
+    size = float(values.get(props, "pointSizeScaleFactor")) / np.maximum(a + b * r + c * r * r,
+                                                                          1.0)
+    low = max(float(values.get(props, "pointSizeMinValue")), 1.0)
+    high = max(float(values.get(props, "pointSizeMaxValue")), low)
+    return np.clip(size, low, high)
 
 
 def _join_lines(parts):
@@ -908,7 +941,7 @@ def _join_lines(parts):
     if not parts:
         return WorldLines.empty()
     return WorldLines(*(np.concatenate([np.asarray(p[k], float) for p in parts])
-                        for k in range(4)))
+                        for k in range(6)))
 
 
 def _flat(mesh: LocalMesh) -> LocalMesh:
@@ -1001,7 +1034,7 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
     for inst in c.shapes:
         geometry = inst.geometry
         if "lines" in geometry.type.roles:
-            line_parts.append(_world_lines(inst, values))
+            line_parts.append(_world_lines(inst, values, camera))
             continue
         if "geometry" not in geometry.type.roles:
             key = ("geometry", geometry.type_name)

@@ -165,7 +165,16 @@ declare("TwoSidedMaterial", "material", [
     f(F.SFColor, "emissiveColor", (0, 0, 0)), f(F.SFFloat, "shininess", 0.2),
     f(F.SFBool, "separateBackColor", False), f(F.SFColor, "specularColor", (0, 0, 0)),
     f(F.SFFloat, "transparency", 0.0)], roles={"material"})
-for _props in ("LineProperties", "FillProperties", "PointProperties", "AcousticProperties"):
+# Line width and point size are drawn (overlay.py); line types, hatching and
+# acoustics are not.
+declare("LineProperties", "lineProperties", [
+    f(F.SFBool, "applied", True), f(F.SFInt32, "linetype", 1),
+    f(F.SFFloat, "linewidthScaleFactor", 0.0)])
+declare("PointProperties", "pointProperties", [
+    f(F.MFFloat, "attenuation", (1, 0, 0)), f(F.SFString, "colorMode", "TEXTURE_AND_POINT_COLOR"),
+    f(F.SFFloat, "pointSizeMaxValue", 1.0), f(F.SFFloat, "pointSizeMinValue", 1.0),
+    f(F.SFFloat, "pointSizeScaleFactor", 1.0)])
+for _props in ("FillProperties", "AcousticProperties"):
     declare(_props, _props[0].lower() + _props[1:], [], supported=False)
 
 # -- Textures ---------------------------------------------------------------------

@@ -44,3 +44,37 @@ def test_point_colour_from_color_node():
     expected_row = H / 2 - 3 / (10 * np.tan(np.pi / 8)) * H / 2
     assert abs(green[0][0] + 0.5 - expected_row) <= 1.0
     assert_allclose(green[0][1], 50)
+
+
+def _line_pixels(appearance_extra, geometry):
+    from tests.conftest import x3d as doc
+    text = doc('<Viewpoint position="0 0 10"/><Shape><Appearance>'
+               '<Material emissiveColor="1 1 1"/>' + appearance_extra + '</Appearance>'
+               + geometry + '</Shape>', version="4.0")
+    image = x3dtrace.loads(text).render(64, 64)
+    return image[..., 0] > 0.5
+
+
+def test_line_properties_width_in_pixels():
+    line = ('<IndexedLineSet coordIndex="0 1 -1"><Coordinate point="-2 0.01 0 2 0.01 0"/>'
+            '</IndexedLineSet>')
+    thin = _line_pixels("", line)
+    wide = _line_pixels('<LineProperties linewidthScaleFactor="5"/>', line)
+    off = _line_pixels('<LineProperties applied="false" linewidthScaleFactor="5"/>', line)
+    rows = lambda mask: np.flatnonzero(mask.any(axis=1))              # noqa: E731
+    assert len(rows(thin)) == 1 and len(rows(wide)) == 5 and np.array_equal(off, thin)
+    # 5 rows of the same line, each 2 pixels longer at both ends (square 5-pixel brush).
+    assert wide.sum() == 5 * (thin.sum() + 4)
+
+
+def test_point_properties_size_clamped_and_attenuated():
+    point = '<PointSet><Coordinate point="0.01 0.01 0"/></PointSet>'
+    assert _line_pixels("", point).sum() == 1
+    big = _line_pixels('<PointProperties pointSizeScaleFactor="4" pointSizeMaxValue="10"/>',
+                       point)
+    assert big.sum() == 16
+    # Clamped by pointSizeMaxValue (the default 1) and by attenuation 1 + 0.5·r (r = 10).
+    assert _line_pixels('<PointProperties pointSizeScaleFactor="4"/>', point).sum() == 1
+    far = _line_pixels('<PointProperties pointSizeScaleFactor="12" pointSizeMaxValue="20" '
+                       'attenuation="1 0.5 0"/>', point)
+    assert far.sum() == 4                                             # 12 / 6 = 2 pixels
