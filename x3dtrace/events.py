@@ -76,6 +76,26 @@ def check(graph: SceneGraph) -> None:
                  route.loc, "ROUTE", "toField")
 
 
+def _creates_cycle(target: Node, value, overlay: dict) -> bool:
+    """Would giving ``target`` the node(s) ``value`` make it reachable from them (a
+    scene graph with a cycle, which X3D forbids and traversal cannot end)?"""
+    stack = [n for n in (value if isinstance(value, tuple) else (value,)) if n is not None]
+    seen = set()
+    while stack:
+        node = stack.pop()
+        if node is target:
+            return True
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        for spec in node.type.fields.values():
+            if spec.type.is_node and spec.access is not Access.IN:
+                child = overlay.get((node.serial, spec.name), node.values.get(spec.name))
+                stack.extend(c for c in (child if isinstance(child, tuple) else (child,))
+                             if c is not None)
+    return False
+
+
 def _check_skinning(graph: SceneGraph) -> None:
     """Warn when an H-Anim humanoid with a skin has animated joints: the skin is drawn
     in its bind pose (skinCoordIndex/skinCoordWeight skinning is not applied)."""
@@ -166,6 +186,10 @@ def _receive(node: Node, field: str, value, overlay: dict, t: float, seed_spline
         return []
     spec = node.type.field(field)
     if spec is None:
+        return []
+    if spec.type.is_node and _creates_cycle(node, value, overlay):
+        warn(f"an event would make {node.label()} its own descendant (through {field}); "
+             "ignored", node.loc, node.label(), field)
         return []
     if spec.access is Access.IN and field.startswith("set_"):
         base = node.type.field(field[4:])

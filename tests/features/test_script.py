@@ -307,3 +307,15 @@ def test_direct_output_false_does_not_write_nodes():
     scene, values, messages = warnings_of(text)
     assert any("directOutput is FALSE" in m for m in messages), messages
     assert_allclose(values.get(scene.graph.defs["T"], "translation"), [0, 0, 0])
+
+
+def test_a_script_cannot_make_a_node_its_own_descendant():
+    # Found by fuzzing: Group.children = [the Group] made traversal recurse forever.
+    text = x3d('<Group DEF="G"><Shape><Box/></Shape></Group>'
+               '<Script DEF="S" directOutput="true">'
+               '<field name="g" type="SFNode" accessType="initializeOnly"><Group USE="G"/></field>'
+               '<![CDATA[ecmascript:\nfunction initialize() { g.children.push(g); }\n]]></Script>')
+    scene, values, messages = warnings_of(text)
+    assert any("would make Group 'G' its own descendant" in m for m in messages), messages
+    assert len(values.get(scene.graph.defs["G"], "children")) == 1
+    assert scene.render(16, 16).max() > 0
