@@ -155,10 +155,18 @@ def timesensor_state(now: float, *, cycle_interval: float = 1.0, loop: bool = Fa
 
     if loop:
         temp = e / ci
-        n = math.floor(temp)
-        if ended and n > 0 and temp == n:
-            n -= 1                                     # no new cycle at the stop instant
-        ec = n * ci                                    # effective time of the cycle start
+        if math.isfinite(temp):
+            n = math.floor(temp)
+            if ended and n > 0 and temp == n:
+                n -= 1                                 # no new cycle at the stop instant
+            ec = n * ci                                # effective time of the cycle start
+        else:
+            # e/ci overflows (a cycleInterval of 5e-324, or t = 1e300 with 1e-300): the
+            # cycle start is e less the exact remainder, with no quotient at all.
+            r = math.fmod(e, ci)
+            ec = e - (r + ci if r < 0 else r)
+            if ended and ec > 0 and r == 0:
+                ec -= ci
         cycle_time = start + ec
         if pause_valid and ec > p0 - start:
             cycle_time += pause_len

@@ -318,4 +318,6 @@ def test_a_script_cannot_make_a_node_its_own_descendant():
     scene, values, messages = warnings_of(text)
     assert any("would make Group 'G' its own descendant" in m for m in messages), messages
     assert len(values.get(scene.graph.defs["G"], "children")) == 1
-    assert scene.render(16, 16).max() > 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", x3dtrace.X3DWarning)     # the same, at render
+        assert scene.render(16, 16).max() > 0

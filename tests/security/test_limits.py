@@ -261,11 +261,19 @@ def test_extreme_times_render(cycle, t):
     assert np.all(np.isfinite(image))
 
 
-@pytest.mark.xfail(strict=True, raises=OverflowError, reason=(
-    "timesensor._fraction: elapsed/cycleInterval overflows to inf for a cycleInterval of "
-    "5e-324 (or 1e-300 at t = 1e300) and math.floor(inf) raises OverflowError; use "
-    "math.fmod(elapsed, cycleInterval) / cycleInterval, which cannot overflow"))
 @pytest.mark.parametrize("cycle, t", [("4.9e-324", 1.0), ("1e-300", 1e300)])
 def test_cycle_count_overflow_is_not_an_overflow_error(cycle, t):
+    """elapsed/cycleInterval overflows to inf here; the cycle start comes from fmod."""
     image = x3dtrace.loads(x3d(ANIMATED.format(cycle=cycle))).render(8, 8, time=t)
     assert np.all(np.isfinite(image))
+
+
+def test_cycle_start_without_the_overflowing_quotient():
+    import math
+    from x3dtrace.timesensor import timesensor_state
+    # 1.0 is an exact multiple of the smallest denormal: the cycle began at t = 1.0.
+    state = timesensor_state(1.0, cycle_interval=5e-324, loop=True)
+    assert state.cycle_time == 1.0 and state.fraction == 1.0
+    state = timesensor_state(1e300, cycle_interval=1e-300, loop=True)
+    assert math.isfinite(state.cycle_time) and state.cycle_time <= 1e300
+    assert 0.0 <= state.fraction <= 1.0
