@@ -53,6 +53,12 @@ class Hits:
         return Hits(np.zeros(0, np.int64), z, np.zeros(0, np.int64), z, z, np.zeros((0, 3)))
 
 
+#: Farthest a vertex may lie from the camera: beyond about 1e19 Embree's float32
+#: products overflow and a triangle is silently never hit (measured), so such
+#: triangles are left out and the renderer says so.
+MAX_REACH = 1e18
+
+
 class Accelerator:
     """An Embree scene of one triangle mesh, re-centred on ``origin``.
 
@@ -63,10 +69,19 @@ class Accelerator:
         self.origin = np.asarray(origin, dtype=np.float64)
         self.n_triangles = int(len(triangles))
         self._scene = rtcore_scene.EmbreeScene(_device(), robust=True)
+        #: (nt,) bool: triangles left out because a vertex lies beyond MAX_REACH of the
+        #: origin (or is not finite), where Embree's float32 arithmetic overflows.
+        self.dropped = np.zeros(self.n_triangles, bool)
         if self.n_triangles:
-            vertices = np.ascontiguousarray(positions - self.origin, dtype=np.float32)
+            relative = np.asarray(positions, dtype=np.float64) - self.origin
+            far = ~(np.abs(relative).max(axis=1) <= MAX_REACH)        # NaN counts as far
             indices = np.ascontiguousarray(triangles, dtype=np.int32)
-            TriangleMesh(self._scene, vertices, indices)
+            if far.any():
+                relative = np.where(far[:, None], 0.0, relative)
+                self.dropped = far[indices].any(axis=1)
+                indices = np.where(self.dropped[:, None], 0, indices).astype(np.int32)
+            vertices = np.ascontiguousarray(relative, dtype=np.float32)
+            TriangleMesh(self._scene, vertices, np.ascontiguousarray(indices))
         # Commit now (one dummy ray), so the build is not charged to the first cast.
         self._scene.run(np.zeros((1, 3), np.float32), np.ones((1, 3), np.float32))
 

@@ -19,10 +19,10 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .accel import Accelerator
+from .accel import MAX_REACH, Accelerator
 from .animate import evaluate
 from .background import background_color
-from .errors import X3DError
+from .errors import X3DError, warn
 from .flatten import (DEFAULT_TOLERANCE_PX, FlattenOptions, FrameScene, TessellationCache,
                       flatten)
 from .integrator import differentials, opaque_and_plain, shade_plain_into, shade_rays
@@ -172,6 +172,13 @@ def _accelerator(frame: FrameScene, cache) -> Accelerator:
                                                                         frame.camera.position):
         return last[2]
     accel = Accelerator(frame.mesh.positions, frame.mesh.triangles, frame.camera.position)
+    if accel.dropped.any():
+        for shape in np.unique(frame.mesh.tri_shape[accel.dropped]):
+            geometry = frame.shapes[shape].geometry
+            count = int(np.sum(accel.dropped & (frame.mesh.tri_shape == shape)))
+            warn(f"{count} triangle(s) reach more than {MAX_REACH:g} from the camera (or are "
+                 "not finite), beyond single-precision ray tracing; not drawn", geometry.loc,
+                 geometry.label())
     if cache is not None:
         cache.last_accel = (frame.mesh, frame.camera.position.copy(), accel)
     return accel

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from . import meshes
-from .errors import GeometryError, X3DError
+from .errors import GeometryError, X3DError, warn
 from .mesh import LocalMesh
 
 #: Bounds on the number of segments around a curved primitive.
@@ -332,11 +332,21 @@ def _common(node, values):
                 color_per_vertex=get(node, "colorPerVertex"), texcoords=texcoords)
 
 
+#: Largest coordinate whose squares stay finite in float64 (edge lengths, areas):
+#: triangles with larger ones are degenerate to the mesh builders and drop out.
+MAX_COORDINATE = 1e150
+
+
 def _points(node, values):
     points, coord = _child_array(node, values, "coord", "point")
     if points is None:
         return np.zeros((0, 3))
-    return points.reshape(-1, 3)
+    points = points.reshape(-1, 3)
+    if len(points) and not (np.abs(points).max() <= MAX_COORDINATE):
+        count = int(np.sum(~(np.abs(points).max(axis=1) <= MAX_COORDINATE)))
+        warn(f"{count} point(s) beyond {MAX_COORDINATE:g}: the triangles using them "
+             "overflow double precision and are not drawn", coord.loc, coord.label(), "point")
+    return points
 
 
 def _ifs(node, values):

@@ -188,11 +188,9 @@ def test_huge_but_single_precision_coordinates_render_without_nan():
     render('<Transform scale="1e30 1e30 1e30"><Shape><Box/></Shape></Transform>')
 
 
-@pytest.mark.xfail(strict=True, raises=RuntimeWarning, reason=(
-    "accel.Accelerator: CoordinateDouble points beyond float32 range overflow in the "
-    "float32 cast (numpy RuntimeWarning 'overflow encountered in cast') and vanish "
-    "silently; they should be dropped with an X3DWarning (or refused with an X3DError)"))
 def test_double_coordinates_beyond_float32_are_warned_about():
+    """Points beyond float32 (CoordinateDouble 1e300) are left out with a warning; they
+    used to overflow in the float32 cast and vanish silently."""
     body = (f'<Shape>{LIT}<IndexedFaceSet coordIndex="0 1 2 -1 0 2 3 -1"><CoordinateDouble '
             'point="-1 -1 0 1 -1 0 1 1 0 1e300 1e300 0"/></IndexedFaceSet></Shape>')
     with warnings.catch_warnings(record=True) as caught:
@@ -200,11 +198,9 @@ def test_double_coordinates_beyond_float32_are_warned_about():
     assert any(issubclass(w.category, X3DWarning) for w in caught)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "accel: a triangle reaching 1e19 from the camera is never hit (Embree's float32 "
-    "products overflow) and nothing says so; measured: visible up to 1e18, gone from 1e19. "
-    "Warn (X3DWarning) when re-centred vertices exceed ~1e18"))
 def test_geometry_beyond_1e18_is_drawn_or_warned_about():
+    """Embree's float32 products overflow from about 1e19 (measured: visible up to
+    1e18): such triangles are left out, and a warning says so."""
     s = 1e19
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
