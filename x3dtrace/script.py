@@ -50,7 +50,6 @@ MEMORY_LIMIT_BYTES = 256 << 20
 _PRELUDE = (Path(__file__).with_name("script_prelude.js")).read_text(encoding="utf-8")
 _INLINE = re.compile(r"^\s*(ecmascript|javascript|vrmlscript):", re.IGNORECASE)
 _LOG = logging.getLogger("x3dtrace.script")
-_ACCESS = {a.value: a for a in Access}
 #: Blank lines put before a script's code: QuickJS names every evaluated text
 #: "<input>", so a line number above this one is the script's, not the prelude's.
 _CODE_OFFSET = 1000
@@ -115,7 +114,6 @@ def node_type(loader, elem, scope, depth, stack, label: str):
 
 def _source(loader, elem, scope, label: str) -> Source | None:
     """The first usable ECMAScript source of a Script element, or None (warned)."""
-    from .parse import _local
 
     loc = FileLoc(scope.path, elem.sourceline or 0)
     urls = []
@@ -413,7 +411,6 @@ class Runtime:
         return events
 
     def _report(self, node: Node, what: str, exc) -> None:
-        source = node.type.source
         text = str(exc).strip()
         first = text.splitlines()[0] if text else "null"
         if first == "null" or "out of memory" in first:

@@ -2,7 +2,6 @@
 group, the humanoid draws its skeleton and its skin.  Reference: the same geometry
 written with plain Transforms renders identically."""
 
-import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 

@@ -2,7 +2,6 @@
 Fog formula of X3D-NOTES 1.1 (LINEAR f0 = (vis − d)/vis), instead of the bound Fog."""
 
 import numpy as np
-import pytest
 from numpy.testing import assert_allclose
 
 import x3dtrace

@@ -9,7 +9,6 @@ tests also render a hand-expanded copy of the scene and require the same image.
 """
 
 import math
-import warnings
 
 import numpy as np
 import pytest

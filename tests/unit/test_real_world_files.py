@@ -3,14 +3,12 @@ on the Castle Game Engine demo models): routes to nodes x3dtrace does not know,
 unavailable EXTERNPROTOs, matrix field types, out-of-range material values, very
 long Classic files."""
 
-import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 import x3dtrace
 from tests.conftest import x3d
 from x3dtrace import X3DError, X3DWarning
-from x3dtrace.animate import evaluate
 
 
 def messages_of(record):

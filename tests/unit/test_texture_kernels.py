@@ -23,7 +23,6 @@ def test_trilinear_kernel_equals_the_numpy_filter(channels, repeat, shape):
 
 
 def test_footprint_kernel_and_textured_render_equal_the_numpy_path():
-    from tests.conftest import SCENES
     # A textured, receding quad: footprints vary across the image.
     text = ("<X3D><Scene><Viewpoint position='0 1 3' orientation='1 0 0 -0.4'/>"
             "<Shape><Appearance><PixelTexture image='4 4 3 " +
