@@ -109,6 +109,10 @@ class _Rays:
         d = self.directions[ray]
         return ray, d, base + h.t[:, None] * d, t0 + h.t
 
+    def starts(self, h) -> np.ndarray:
+        """(k,) t at which each hit's ray segment began (0 for the first cast)."""
+        return np.zeros(len(h.ray)) if self.live is None else self.t0[h.ray]
+
     def restart(self, ray, d, points, ng, t_total, near_mask, t_near):
         start = _beyond(points, ng, d, self.eye)
         if near_mask.any():                  # clipped rays restart on the near plane itself
@@ -128,13 +132,73 @@ def clipped(frame: FrameScene, tri: np.ndarray, points: np.ndarray) -> np.ndarra
     return ((side < 0) & frame.shape_clip[frame.mesh.tri_shape[tri]]).any(axis=1)
 
 
-def _classify(frame, h, d, t_total, t_near, points):
-    """(culled, near): hits to pass through (near plane, back faces of solid shapes,
-    geometry a ClipPlane removes)."""
+def _classify(frame, accel, h, d, t_total, t_near, points, t_start):
+    """(culled, near, h, points, t_total): hits to pass through (near plane, back faces
+    of solid shapes, geometry a ClipPlane removes), and the hits, where a culled back
+    face was not what the ray should have met replaced:
+
+    * a front face lying exactly on it (:mod:`x3dtrace.coincident`);
+    * the front surface the ray slipped through at a shared vertex (Embree's robust
+      mode still leaks there, issues #181/#381/#387): a ray moved sideways by the
+      surface offset finds it nearer than the back face, and its hit is taken.
+
+    t_start : (k,) t at which each hit's ray segment began (a replacement must lie
+    on this segment, beyond the near plane, and not be clipped away).
+    """
     near = t_total < t_near
     back = np.einsum("ij,ij->i", h.ng, d) > 0
-    culled = near | (back & frame.materials.solid[frame.mesh.tri_shape[h.tri]])
-    return culled | clipped(frame, h.tri, points), near
+    back_solid = back & frame.materials.solid[frame.mesh.tri_shape[h.tri]] & ~near
+    if back_solid.any():
+        h, points, t_total = _leaked_front(frame, accel, h, d, t_total, points, back_solid,
+                                           np.maximum(t_start, t_near))
+        back = np.einsum("ij,ij->i", h.ng, d) > 0
+        back_solid = back & frame.materials.solid[frame.mesh.tri_shape[h.tri]] & ~near
+    if back_solid.any():
+        idx = np.flatnonzero(back_solid)
+        eye = frame.camera.position
+        twin, u, v, twin_ng = frame.mesh.coplanar(eye).front_twin(
+            h.tri[idx], points[idx], d[idx], 2.0 * offset_distance(points[idx], eye))
+        ok = twin >= 0
+        if ok.any():
+            sel = idx[ok]
+            tri, hu, hv, ng = h.tri.copy(), h.u.copy(), h.v.copy(), h.ng.copy()
+            tri[sel], hu[sel], hv[sel], ng[sel] = twin[ok], u[ok], v[ok], twin_ng[ok]
+            h = dataclasses.replace(h, tri=tri, u=hu, v=hv, ng=ng)
+            back_solid[sel] = False
+    culled = near | back_solid
+    return culled | clipped(frame, h.tri, points), near, h, points, t_total
+
+
+def _leaked_front(frame, accel, h, d, t_total, points, back_solid, t_from):
+    """Re-cast the rays that met a solid back face, moved sideways by the surface offset;
+    where the moved ray meets a front face nearer than that back face, the ray had
+    slipped through the front surface at a vertex: take the moved ray's hit."""
+    idx = np.flatnonzero(back_solid)
+    dd = d[idx]
+    length = np.linalg.norm(dd, axis=1)
+    origin = points[idx] - t_total[idx, None] * dd                 # where the ray began
+    # A unit vector across the ray (never parallel to it).
+    helper = np.where((np.abs(dd[:, 0]) < 0.9 * length)[:, None], [1.0, 0.0, 0.0],
+                      [0.0, 1.0, 0.0])
+    side = np.cross(dd, helper)
+    side /= np.maximum(np.linalg.norm(side, axis=1), 1e-300)[:, None]
+    moved = origin + offset_distance(points[idx], frame.camera.position)[:, None] * side
+    hm = accel.intersect(dd, moved, t_total[idx])
+    if len(hm.ray) == 0:
+        return h, points, t_total
+    front = np.einsum("ij,ij->i", hm.ng, dd[hm.ray]) < 0
+    nearer = (hm.t < t_total[idx[hm.ray]] * (1.0 - 1e-9)) & (hm.t > t_from[idx[hm.ray]])
+    at = moved[hm.ray] + hm.t[:, None] * dd[hm.ray]
+    take = front & nearer & ~clipped(frame, hm.tri, at)
+    if not take.any():
+        return h, points, t_total
+    rows, src = idx[hm.ray[take]], np.flatnonzero(take)
+    tri, hu, hv, ng = h.tri.copy(), h.u.copy(), h.v.copy(), h.ng.copy()
+    tri[rows], hu[rows], hv[rows], ng[rows] = hm.tri[src], hm.u[src], hm.v[src], hm.ng[src]
+    points, t_total = points.copy(), t_total.copy()
+    points[rows] = at[src]
+    t_total[rows] = hm.t[src]
+    return dataclasses.replace(h, tri=tri, u=hu, v=hv, ng=ng), points, t_total
 
 
 def trace(frame: FrameScene, accel: Accelerator, origins, directions, t_near: float,
@@ -149,7 +213,8 @@ def trace(frame: FrameScene, accel: Accelerator, origins, directions, t_near: fl
     h = rays.cast(accel, t_far)
     for layer in range(max_layers):
         ray, d, points, t_total = rays.hits(h)
-        culled, near = _classify(frame, h, d, t_total, t_near, points)
+        culled, near, h, points, t_total = _classify(frame, accel, h, d, t_total, t_near,
+                                                     points, rays.starts(h))
         keep = ~culled
         parts.append((ray[keep], h.tri[keep], h.u[keep], h.v[keep], points[keep], h.ng[keep],
                       t_total[keep]))
@@ -258,7 +323,8 @@ def shade_rays(frame: FrameScene, accel: Accelerator, tables: ShadingTables | No
     h = rays.cast(accel, camera.far)
     for layer in range(max_layers):
         ray, d, points, t_total = rays.hits(h)
-        culled, near = _classify(frame, h, d, t_total, camera.near, points)
+        culled, near, h, points, t_total = _classify(frame, accel, h, d, t_total,
+                                                     camera.near, points, rays.starts(h))
         visible = np.flatnonzero(~culled)
         go_on = culled
         if len(visible):

@@ -226,21 +226,22 @@ def test_huge_primitive_under_an_ortho_viewpoint(geometry):
 
 # -- coincident faces --------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason=(
-    "integrator: after culling a back face the ray restarts past it and skips a front "
-    "face lying exactly there, so a double-sided card (a quad and its reverse, solid "
-    "TRUE, as exporters write two-sided geometry) shows the background through 72-100 % "
-    "of its area"))
 @pytest.mark.parametrize("index", [[0, 1, 2, 3, -1, 3, 2, 1, 0, -1],
                                    [3, 2, 1, 0, -1, 0, 1, 2, 3, -1]], ids=["front first",
                                                                             "back first"])
 def test_double_sided_card_is_opaque_from_both_sides(index):
-    """Seen in perspective (default Viewpoint at z = 10): the square fills the middle."""
+    """A quad and its reverse, solid TRUE, as exporters write two-sided geometry: the
+    ray meets both at the same t, and when Embree returns the back face the tracer
+    takes the front face lying on it (x3dtrace.coincident) instead of skipping both.
+    Seen from the default Viewpoint (z = 10, fieldOfView π/4) the 2×2 square spans
+    ±1/(10·tan(π/8))·20.5 ≈ ±4.95 pixels around the centre of the 41×41 image."""
     text = x3d('<NavigationInfo headlight="false"/><DirectionalLight direction="0 0 -1"/>'
                + ifs(SQUARE, index, solid="true"))
     result = x3dtrace.loads(text).render_result(41, 41, spp=1)
-    middle = result.alpha[12:29, 12:29]
-    assert (middle == 1).all(), f"{(middle < 1).mean():.0%} holes"
+    half = 20.5 / (10 * np.tan(np.pi / 8))
+    inside = np.abs(np.arange(41) + 0.5 - 20.5) < half - 0.5
+    middle = result.alpha[np.ix_(inside, inside)]
+    assert inside.sum() == 9 and (middle == 1).all(), f"{(middle < 1).mean():.0%} holes"
 
 
 # -- lines and points (overlay.py), found by tools/fuzz_long.py ------------------------------------

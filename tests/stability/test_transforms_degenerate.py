@@ -70,16 +70,10 @@ def test_two_sided_shape_squashed_flat_is_lit_with_the_plane_normal(geometry):
     assert_allclose(centre, np.broadcast_to(OD, centre.shape), rtol=0, atol=1e-6)
 
 
-COINCIDENT_CULLED = pytest.mark.xfail(strict=True, reason=(
-    "integrator: a ray that hits a culled back face restarts 4e-6·|P − eye| beyond it, "
-    "so it also skips a front face lying exactly there: a solid shape squashed flat (its "
-    "top and bottom coincide) shows the background through 30-100 % of its area; the "
-    "same for double-sided cards (test_geometry_degenerate)"))
-
-
-@pytest.mark.parametrize("geometry", [pytest.param("<Box/>", marks=COINCIDENT_CULLED),
-                                      pytest.param("<Sphere/>", marks=COINCIDENT_CULLED)])
+@pytest.mark.parametrize("geometry", ["<Box/>", "<Sphere/>"])
 def test_solid_shape_squashed_flat_shows_its_top(geometry):
+    """Top and bottom coincide: where Embree returns the (culled) bottom, the tracer
+    takes the top lying on it (x3dtrace.coincident) instead of showing the background."""
     result = render(SQUASHED.format(geometry=geometry))
     centre = result.color[12:21, 12:21].reshape(-1, 3)
     assert_allclose(centre, np.broadcast_to(OD, centre.shape), rtol=0, atol=1e-6)

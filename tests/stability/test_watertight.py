@@ -162,10 +162,12 @@ def test_rays_at_shared_vertices_never_leak(name, offset):
     assert leaks == 0, f"{leaks} of {total} rays at vertices went through {name}"
 
 
-@pytest.mark.xfail(strict=True, reason=VERTEX_LEAKS.kwargs["reason"])
 def test_pixel_through_a_sphere_vertex_is_covered():
     """A 1-pixel render whose one ray passes exactly through a front-facing vertex of
-    the 48-segment sphere (found by the count above, camera 0) must see the sphere."""
+    the 48-segment sphere (found by the count above, camera 0) must see the sphere:
+    Embree lets the ray through (the xfails above), and the tracer, meeting the far
+    side's back face, re-casts it moved sideways by the surface offset and takes the
+    front surface it finds nearer."""
     P, T = world_mesh("<Sphere/>", 48)
     eye = cameras()[0]
     vertex = P[np.argmin(np.linalg.norm(P - [-0.46193977, 0.38268343, -0.80010315], axis=1))]
