@@ -224,8 +224,9 @@ def cascade(graph: SceneGraph, t: float, seed_splines: bool = False,
     for route in graph.routes:
         routes[(route.from_node.serial, route.from_field)].append(route)
     overlay: dict = {}
-    scripts = [n for n in graph.walk() if script.is_script(n)]
-    runtime = script.Runtime(graph, t, overlay) if scripts else None
+    nodes = list(graph.walk())                 # one traversal serves the whole cascade
+    scripts = [n for n in nodes if script.is_script(n)]
+    runtime = script.Runtime(graph, nodes, t, overlay) if scripts else None
     queue = deque()
 
     def run(events, sent):
@@ -274,7 +275,7 @@ def cascade(graph: SceneGraph, t: float, seed_splines: bool = False,
     for node in scripts:
         run(runtime.start(node), load_sent)
     drain(load_sent)
-    for node in graph.walk():
+    for node in nodes:
         if node.type_name == "TimeSensor":
             for field, value in _sensor_events(node, t):
                 queue.append((node, field, value))

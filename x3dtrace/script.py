@@ -223,6 +223,27 @@ class _Miss(Exception):
         self.fields = fields
 
 
+def _raise_missing(pairs) -> None:
+    """Raise :class:`_Miss` for the [serial, field] pairs the prelude recorded, if any."""
+    if pairs:
+        raise _Miss({(int(serial), str(name)) for serial, name in pairs})
+
+
+def _warn_refetch(node: Node) -> None:
+    warn(f"the script reads more than {MAX_REFETCH} batches of node fields; stopped",
+         node.loc, node.label(), "url")
+
+
+def _sandbox():
+    """A fresh QuickJS context with the time and memory limits."""
+    import quickjs
+
+    context = quickjs.Context()
+    context.set_memory_limit(MEMORY_LIMIT_BYTES)
+    context.set_time_limit(TIME_LIMIT_S)
+    return context
+
+
 @dataclasses.dataclass
 class _State:
     """One Script's context at this timestamp and the calls made in it so far."""
@@ -235,14 +256,15 @@ class _State:
 class Runtime:
     """The Scripts of one scene at one timestamp (see the module docstring).
 
+    nodes : every node of the scene (``graph.walk()``), which SFNode values name
     overlay : the cascade's ``{(serial, field): value}``, read when a script
         looks at a node's field, so it sees the values this timestamp's events left.
     """
 
-    def __init__(self, graph, time: float, overlay: dict):
+    def __init__(self, graph, nodes, time: float, overlay: dict):
         self.time = float(time)
         self.overlay = overlay
-        self.nodes = {n.serial: n for n in graph.walk()}
+        self.nodes = {n.serial: n for n in nodes}
         self.world = Path(graph.path).name
         self.states: dict[int, _State] = {}
 
@@ -278,12 +300,9 @@ class Runtime:
 
     # -- contexts --------------------------------------------------------------------
     def _new_context(self, node: Node):
-        import quickjs
-
-        context = quickjs.Context()
-        context.set_memory_limit(MEMORY_LIMIT_BYTES)
-        context.set_time_limit(TIME_LIMIT_S)
         from . import __version__
+
+        context = _sandbox()
         seed = zlib.crc32(f"{node.loc}|{self.time!r}".encode())
         context.eval(_PRELUDE)
         context.eval("__install(%r, %d, %s, %s)" % (self.time, seed, json.dumps(__version__),
@@ -308,8 +327,7 @@ class Runtime:
                 return
             except _Miss as miss:
                 state.wanted.update(miss.fields)
-        warn(f"the script reads more than {MAX_REFETCH} batches of node fields; stopped",
-             node.loc, node.label(), "url")
+        _warn_refetch(node)
         raise _ScriptFailed
 
     def _eval(self, node: Node, state: _State, data: str, text: str, what: str | None):
@@ -322,22 +340,17 @@ class Runtime:
         try:
             result = context.eval(text)
         except quickjs.JSException as exc:
-            missing = json.loads(context.eval("__takeMissing()"))
-            if missing:
-                raise _Miss({(int(s), str(n)) for s, n in missing}) from None
+            _raise_missing(json.loads(context.eval("__takeMissing()")))
             if what is not None:
                 self._report(node, what, exc)
                 if what == "the script's code":
                     raise _ScriptFailed from None
             return None
         if not isinstance(result, str):
-            missing = json.loads(context.eval("__takeMissing()"))
-            if missing:
-                raise _Miss({(int(s), str(n)) for s, n in missing})
+            _raise_missing(json.loads(context.eval("__takeMissing()")))
             return None
         parsed = json.loads(result)
-        if parsed["missing"]:
-            raise _Miss({(int(s), str(n)) for s, n in parsed["missing"]})
+        _raise_missing(parsed["missing"])
         return parsed
 
     def _call(self, node: Node, what: str, text: str) -> list:
@@ -356,8 +369,7 @@ class Runtime:
                 continue
             state.history.append((data, text))
             return [] if result is None else self._events(node, what, result)
-        warn(f"the script reads more than {MAX_REFETCH} batches of node fields; stopped",
-             node.loc, node.label(), "url")
+        _warn_refetch(node)
         del self.states[node.serial]
         return []
 
@@ -417,16 +429,17 @@ class Runtime:
             first = f"out of memory (the limit is {MEMORY_LIMIT_BYTES >> 20} MiB)"
         elif "interrupted" in first:
             first = f"ran longer than {TIME_LIMIT_S:g} s and was stopped"
-        warn(f"script error in {what}: {first}", _code_loc(node, text), node.label(), "url")
+        warn(f"script error in {what}: {first}", _code_loc(node.type.source, node.loc, text),
+             node.label(), "url")
 
 
-def _code_loc(node: Node, message: str) -> FileLoc:
-    """The file line of the first stack frame in the script's own code, else the node's."""
-    source = node.type.source
+def _code_loc(source: Source | None, loc: FileLoc, message: str) -> FileLoc:
+    """The file line of the first stack frame (or syntax error) in the script's own
+    code in a QuickJS ``message``, else ``loc``."""
     for line in map(int, re.findall(r"<input>:(\d+)", message)):
         if line > _CODE_OFFSET and source is not None:
             return FileLoc(source.path, source.first_line + line - _CODE_OFFSET - 1)
-    return node.loc
+    return loc
 
 
 class _ScriptFailed(Exception):
@@ -439,18 +452,13 @@ def _compiled(source: Source | None, loc: FileLoc, label: str) -> Source | None:
 
     if source is None:
         return None
-    context = quickjs.Context()
-    context.set_memory_limit(MEMORY_LIMIT_BYTES)
-    context.set_time_limit(TIME_LIMIT_S)
+    context = _sandbox()
     try:
         # Parse without running: the code becomes the body of a function never called.
         context.eval("(function(){" + "\n" * _CODE_OFFSET + source.code + "\n})")
     except quickjs.JSException as exc:
         text = str(exc).strip()
-        lines = [n for n in map(int, re.findall(r"<input>:(\d+)", text)) if n > _CODE_OFFSET]
-        where = FileLoc(source.path, source.first_line + lines[0] - _CODE_OFFSET - 1) \
-            if lines else loc
         warn(f"script does not compile: {text.splitlines()[0]}; the Script sends no events",
-             where, label, "url")
+             _code_loc(source, loc, text), label, "url")
         return None
     return source
