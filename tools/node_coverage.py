@@ -32,8 +32,7 @@ from pathlib import Path
 
 import x3dtrace
 from x3dtrace.errors import X3DWarning
-
-EXTENSIONS = (".x3d", ".x3dv", ".wrl", ".x3dz", ".x3dvz", ".wrz", ".gz")
+from x3dtrace.parse import SCENE_SUFFIXES as EXTENSIONS
 
 #: Warning texts (from parse.py and flatten.py) that mean "this node type is not handled".
 _NODE_WARNINGS = [

@@ -37,7 +37,7 @@ from .animate import evaluate
 from .background import background_color
 from .errors import X3DError
 from .flatten import FrameScene, ShapeInstance, flatten
-from .integrator import MIN_TRANSMITTANCE, offset_distance, toward_light
+from .integrator import MIN_TRANSMITTANCE, offset_distance, shadowing_lights, toward_light
 from .materials import Surface
 from .nodes import SceneGraph
 from .render import RenderOptions, check_size, sample_offsets
@@ -340,12 +340,7 @@ def _visibility(frame, values, prepared, points, normals, unit, shape):
     # The tracer's offset rule, so both start their shadow rays at the same points.
     origin = points + offset_distance(points, eye)[:, None] * normals   # facing the viewer
     vis = np.ones((len(points), len(lights)))
-    for j, light in enumerate(lights):
-        if not light.shadows:
-            continue
-        sel = np.flatnonzero(frame.light_scope[shape, j])
-        if len(sel) == 0:
-            continue
+    for j, light, sel in shadowing_lights(frame, shape):
         o = origin[sel]
         to_light, t_max = toward_light(light, o)          # exact geometry: the full distance
         # Every crossing counts (no culling), each shape's alpha once per crossing.

@@ -601,9 +601,7 @@ class _TextureTable:
             # URLs resolve against the file the node is in (a string scene: its base_dir).
             return self.image(get("url"), node, repeat_s, repeat_t)
         if name == "MovieTexture":
-            base = Path(self.roots[0]) if node.loc.path == "<string>" else \
-                Path(node.loc.path).parent
-            path = tx.resolve_texture_url(get("url"), base, self.roots, node.loc, node.label())
+            path = self.resolve(get("url"), node)
             timing = {k: get(f) for k, f in (
                 ("loop", "loop"), ("speed", "speed"), ("start_time", "startTime"),
                 ("stop_time", "stopTime"), ("pause_time", "pauseTime"),
@@ -637,13 +635,18 @@ class _TextureTable:
             wrap.append(mode not in clamping)
         return wrap[0], wrap[1]
 
-    def image(self, urls, node: Node, repeat_s: bool, repeat_t: bool, field: str = "url"):
-        """The image texture of ``urls`` (an MFString of ``node``), resolved against
-        the file ``node`` is in; a magenta checker if none can be read."""
+    def resolve(self, urls, node: Node, field: str = "url") -> Path | None:
+        """The local file of ``urls`` (an MFString of ``node``), resolved against the
+        file ``node`` is in (a string scene: its base_dir), or None (warned)."""
         from . import textures as tx
         base = Path(self.roots[0]) if node.loc.path == "<string>" else Path(node.loc.path).parent
-        path = tx.resolve_texture_url(urls, base, self.roots, node.loc, node.label(), field)
-        return self.cache.image_texture(path, repeat_s, repeat_t, node.loc, node.label())
+        return tx.resolve_texture_url(urls, base, self.roots, node.loc, node.label(), field)
+
+    def image(self, urls, node: Node, repeat_s: bool, repeat_t: bool, field: str = "url"):
+        """The image texture of ``urls`` (an MFString of ``node``); a magenta checker if
+        none can be read."""
+        return self.cache.image_texture(self.resolve(urls, node, field), repeat_s, repeat_t,
+                                        node.loc, node.label())
 
 
 def _texgen(geometry: Node, values: FieldValues) -> int:

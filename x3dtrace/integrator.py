@@ -228,6 +228,16 @@ def trace(frame: FrameScene, accel: Accelerator, origins, directions, t_near: fl
     return SurfaceHits(*(np.concatenate(c) for c in zip(*parts)))
 
 
+def shadowing_lights(frame: FrameScene, shape: np.ndarray):
+    """Yield (j, light, sel): each shadow-casting light whose scope holds some of the
+    points of shapes ``shape`` (k,), and the indices ``sel`` of those points."""
+    for j, light in enumerate(frame.lights):
+        if light.shadows:
+            sel = np.flatnonzero(frame.light_scope[shape, j])
+            if len(sel):
+                yield j, light, sel
+
+
 def shadow_visibility(frame: FrameScene, accel: Accelerator, points, ng, d, shape,
                       max_layers: int = 16) -> np.ndarray | None:
     """(k, n_lights) fraction of each shadowing light that reaches each hit (None: no shadows).
@@ -242,12 +252,7 @@ def shadow_visibility(frame: FrameScene, accel: Accelerator, points, ng, d, shap
     vis = np.ones((len(points), len(lights)))
     origin = _beyond(points, ng, -d, accel.origin)          # the side the ray came from
     simple = not (mat.translucent.any() or (~mat.cast_shadow).any() or len(frame.clip_planes))
-    for j, light in enumerate(lights):
-        if not light.shadows:
-            continue
-        sel = np.flatnonzero(frame.light_scope[shape, j])
-        if len(sel) == 0:
-            continue
+    for j, light, sel in shadowing_lights(frame, shape):
         o = origin[sel]
         to_light, distance = toward_light(light, o)
         # Stop just short of a point light (Embree does not promise hits at tfar).

@@ -49,6 +49,11 @@ _IGNORED_ATTRIBUTES = {"DEF", "USE", "containerField", "class", "id", "style"}
 _HEAD_ELEMENTS = {"head", "meta", "component", "unit", "Scene"}
 
 
+#: File name endings of scene files x3dtrace reads: XML, Classic VRML (X3D and VRML97),
+#: and their gzipped forms (any ``*.gz``; the content decides the encoding).
+SCENE_SUFFIXES = (".x3d", ".x3dv", ".wrl", ".x3dz", ".x3dvz", ".wrz", ".gz")
+
+
 #: Deepest element nesting read, counted across Inline files (libxml2's own default;
 #: it also bounds the loader's and the flattener's recursion).
 MAX_NESTING = 256

@@ -60,6 +60,24 @@ class LightTerms:
     contribution: np.ndarray
 
 
+def _lights_reaching(frame: FrameScene, s: Surface, idx: np.ndarray,
+                     visibility: np.ndarray | None):
+    """Yield (index, light, L, factor, lit_share) for each light whose scope holds some
+    of the points ``idx``: L (m, 3) unit toward the light, factor (m,) on·att·spot (0
+    outside the scope), lit_share (m,) 1 − shadowIntensity·(1 − visibility) for a
+    shadow-casting light, else None."""
+    scope = frame.light_scope[s.shape[idx]]                         # (m, n_lights)
+    for index, light in enumerate(frame.lights):
+        in_scope = scope[:, index]
+        if not in_scope.any():
+            continue
+        L, factor = light_factors(light, s.points[idx])
+        lit_share = None
+        if visibility is not None and light.shadows:
+            lit_share = 1.0 - light.shadow_intensity * (1.0 - visibility[idx, index])
+        yield index, light, L, factor * in_scope, lit_share
+
+
 def light_terms(frame: FrameScene, s: Surface, lit: np.ndarray,
                 visibility: np.ndarray | None = None):
     """Yield :class:`LightTerms` of every light for the points ``lit`` (indices into s).
@@ -72,13 +90,7 @@ def light_terms(frame: FrameScene, s: Surface, lit: np.ndarray,
     OD, OS = s.diffuse[lit], s.specular[lit]
     Oa = s.ambient[lit]
     exponent = 128.0 * s.shininess[lit]
-    scope = frame.light_scope[s.shape[lit]]                         # (m, n_lights)
-    for index, light in enumerate(frame.lights):
-        in_scope = scope[:, index]
-        if not in_scope.any():
-            continue
-        L, factor = light_factors(light, s.points[lit])
-        factor = factor * in_scope
+    for index, light, L, factor, lit_share in _lights_reaching(frame, s, lit, visibility):
         # Clamped dot products (⊙); H undefined when L = −V: N·H is then 0.
         n_dot_l = np.maximum(np.einsum("ij,ij->i", N, L), 0.0)
         H = tf.unitize(L + V)
@@ -86,8 +98,7 @@ def light_terms(frame: FrameScene, s: Surface, lit: np.ndarray,
         ambient = light.ambient * OD * Oa
         diffuse = light.intensity * OD * n_dot_l[:, None]
         specular = light.intensity * OS * np.power(n_dot_h, exponent)[:, None]  # 0**0 == 1
-        if visibility is not None and light.shadows:
-            lit_share = 1.0 - light.shadow_intensity * (1.0 - visibility[lit, index])
+        if lit_share is not None:
             diffuse = diffuse * lit_share[:, None]
             specular = specular * lit_share[:, None]
         contribution = (factor[:, None] * light.color) * (ambient + diffuse + specular)
@@ -150,16 +161,9 @@ def physical_terms(frame: FrameScene, s: Surface, idx: np.ndarray,
     alpha = np.maximum(s.roughness[idx], MIN_ROUGHNESS) ** 2
     a2 = alpha * alpha
     n_dot_v = np.clip(np.einsum("ij,ij->i", N, V), 0.0, 1.0)
-    scope = frame.light_scope[s.shape[idx]]
-    for index, light in enumerate(frame.lights):
-        in_scope = scope[:, index]
-        if not in_scope.any():
-            continue
-        L, factor = light_factors(light, s.points[idx])
-        factor = factor * in_scope
-        lit_share = np.ones(len(idx))
-        if visibility is not None and light.shadows:
-            lit_share = 1.0 - light.shadow_intensity * (1.0 - visibility[idx, index])
+    for index, light, L, factor, lit_share in _lights_reaching(frame, s, idx, visibility):
+        if lit_share is None:
+            lit_share = np.ones(len(idx))
         H = tf.unitize(L + V)
         n_dot_l = np.clip(np.einsum("ij,ij->i", N, L), 0.0, 1.0)
         n_dot_h = np.clip(np.einsum("ij,ij->i", N, H), 0.0, 1.0)

@@ -18,7 +18,6 @@ from pathlib import Path
 
 from .options import positive_int
 
-SCENE_SUFFIXES = (".x3d", ".x3dv", ".wrl", ".x3dz", ".x3dvz", ".wrz", ".gz")
 
 
 def _levels(text: str) -> int:
@@ -56,6 +55,7 @@ def _row(name: str, e) -> str:
 def run(args) -> int:
     from ..compare import compare_images, compare_scene, load_image, write_heatmap
     from ..errors import X3DError
+    from ..parse import SCENE_SUFFIXES
     from ..probe import jsonable
 
     a_path, b_path = Path(args.a), Path(args.b)
