@@ -191,7 +191,9 @@ def surface(frame: FrameScene, points: np.ndarray, directions: np.ndarray, tri: 
     ambient_1 = mat.ambient[shape]
     shininess = mat.shininess[shape]
     transparency = mat.transparency[shape]
-    back = mat.has_back[shape] & (np.einsum("ij,ij->i", ng, directions) > 0)
+    back = mat.has_back[shape]
+    if back.any():
+        back &= np.einsum("ij,ij->i", ng, directions) > 0
     if back.any():
         # Back faces of two-sided shapes with a backMaterial or TwoSidedMaterial.
         b = shape[back]
