@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The speed acceptance: x3dtrace.bench.bench on three scenes at 1024², spp 1, one light.
+"""The speed acceptance: x3dtrace.diagnostics.bench.bench on three scenes at 1024², spp 1, one light.
 
     python tools/bench.py [--runs 3] [--repeats 5] [--size 1024x1024] [--json]
 
@@ -9,7 +9,7 @@ triangles written as an IndexedFaceSet into a temporary folder (never into the
 repository).  For each: render ÷ bare embreex cast of the same primary rays
 (target ≤ 1.6), and for the mesh (build + render) ÷ (bare build + cast) (target
 ≤ 3), with its load (XML parse and field conversion) timed apart.  Each
-figure is the median of ``--repeats`` inside x3dtrace.bench (warm renders: the
+figure is the median of ``--repeats`` inside x3dtrace.diagnostics.bench (warm renders: the
 Scene reuses an unchanged frame's Embree scene), and build + render is a cold
 render of a fresh Scene of the parsed graph, each render paired with a bare
 cast (or build + cast) right after it and the ratio taken per pair; ``--runs`` repeats
@@ -34,10 +34,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import x3dtrace  # noqa: E402
-from x3dtrace import accel  # noqa: E402
-from x3dtrace.bench import bench  # noqa: E402
-from x3dtrace.render import sample_offsets  # noqa: E402
-from x3dtrace.scene import Scene  # noqa: E402
+from x3dtrace.diagnostics.bench import bench
+from x3dtrace.render import sample_offsets
+from x3dtrace.scene import Scene
+from x3dtrace.trace import accel
 
 RENDER_TARGET = 1.6
 MESH_TARGET = 3.0

@@ -6,7 +6,7 @@
 
 Default scene: the course seed's danca.x3d (../shared), else scenes/spline.x3d,
 which is the same scene.  Every run writes PNG frames into a temporary folder
-through x3dtrace.sequence.render_sequence, exactly as ``x3dtrace animate``
+through x3dtrace.output.sequence.render_sequence, exactly as ``x3dtrace animate``
 does, so the figures include evaluating, flattening, the Embree build,
 tracing, shading and the PNG write.
 
@@ -47,8 +47,14 @@ def _size(text):
 def main(argv=None) -> int:
     sys.path.insert(0, str(ROOT))
     import x3dtrace
-    from x3dtrace.sequence import (STAGES, FrameFiles, SequenceJob, frame_count, frame_times,
-                                   render_sequence)
+    from x3dtrace.output.sequence import (
+        STAGES,
+        FrameFiles,
+        SequenceJob,
+        frame_count,
+        frame_times,
+        render_sequence,
+    )
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", type=Path, default=DANCA if DANCA.exists()

@@ -6,7 +6,7 @@
 
 Default scene: the course seed's danca.x3d (../shared), else scenes/spline.x3d.
 Every run writes PNG frames into a temporary folder through
-x3dtrace.sequence.render_sequence, as ``x3dtrace animate`` does, on a freshly
+x3dtrace.output.sequence.render_sequence, as ``x3dtrace animate`` does, on a freshly
 loaded scene:
 
 * serial: one process, 2 render threads (``animate``'s default);
@@ -48,9 +48,14 @@ def _size(text):
 def main(argv=None) -> int:
     sys.path.insert(0, str(ROOT))
     import x3dtrace
-    from x3dtrace import cluster
-    from x3dtrace.sequence import (FrameFiles, SequenceJob, frame_count, frame_times,
-                                   render_sequence)
+    from x3dtrace.output import cluster
+    from x3dtrace.output.sequence import (
+        FrameFiles,
+        SequenceJob,
+        frame_count,
+        frame_times,
+        render_sequence,
+    )
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", type=Path, default=DANCA if DANCA.exists()

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Speed against accuracy: render primitive scenes by several methods and measure
-each against the analytic reference (x3dtrace.analytic).
+each against the analytic reference (x3dtrace.diagnostics.analytic).
 
     python tools/chart_speed_accuracy.py --out docs/            # 3–4 minutes
     python tools/chart_speed_accuracy.py --out /tmp/q --quick   # no acceptance-2 sweep
@@ -35,9 +35,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import x3dtrace  # noqa: E402
-from x3dtrace import metrics  # noqa: E402
-from x3dtrace.analytic import render_analytic  # noqa: E402
-from x3dtrace.scene import Scene  # noqa: E402
+from x3dtrace.diagnostics import metrics
+from x3dtrace.diagnostics.analytic import render_analytic
+from x3dtrace.scene import Scene
 
 BENCH = ROOT / "scenes" / "bench"
 #: (file, width, height) of the scenes charted.
@@ -266,7 +266,7 @@ def markdown(results, sweep, args, started, elapsed) -> str:
         "so read times to ±20 %).  Chart: `speed_accuracy.png`.",
         "",
         "Every error is in 8-bit levels, `round(clamp(I)·255)`, against "
-        "`x3dtrace.analytic.render_analytic`: the same camera rays intersected with the "
+        "`x3dtrace.diagnostics.analytic.render_analytic`: the same camera rays intersected with the "
         "exact Box, Sphere, Cone and Cylinder in float64 and shaded by the same "
         "`shade.shade`, so the differences are tessellation (and float32 inside Embree) "
         "only.  Columns:",
@@ -365,7 +365,7 @@ def spheres_sizes_x3d() -> str:
      400, 200, 150, 100, 75, 50, 25, 12, 6, 3, 2 and 1 pixels at 2048x1024 (on the
      axis, focal·tan(asin(R/d)); off-axis ones project up to 9 % wider radially),
      at depths 5 to 48.  Written by spheres_sizes_x3d() in
-     tools/chart_speed_accuracy.py; compared with x3dtrace.analytic by
+     tools/chart_speed_accuracy.py; compared with x3dtrace.diagnostics.analytic by
      tests/reference/test_adaptive_tessellation.py and the chart tool. -->
 <X3D version="3.3">
   <Scene>

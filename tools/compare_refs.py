@@ -12,7 +12,7 @@ PSNR over the whole image.
 
 Textures use x3dtrace's default filter (trilinear, as ``x3dtrace compare``
 renders); ``--texture-filter xite`` filters them as X_ITE's reference renders
-show them (:mod:`x3dtrace.textures`), which is what the textured scenes' 97 %
+show them (:mod:`x3dtrace.textures.texture`), which is what the textured scenes' 97 %
 criterion at 4 levels is measured with.
 """
 
@@ -55,7 +55,7 @@ def jobs(scenes: Path, refs: Path):
 
 def main(argv=None) -> int:
     import x3dtrace
-    from x3dtrace.compare import compare_scene
+    from x3dtrace.diagnostics.compare import compare_scene
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=Path, default=SHARED / "3D")

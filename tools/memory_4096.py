@@ -78,7 +78,7 @@ def _peak_sites(scene_path, width, height, out) -> list[str]:
 
     sys.path.insert(0, str(ROOT))
     import x3dtrace
-    from x3dtrace import output
+    from x3dtrace.output import image as output
 
     scene = x3dtrace.load(scene_path)
     color = scene.render_result(width, height, spp=1).color

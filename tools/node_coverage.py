@@ -31,8 +31,8 @@ import warnings
 from pathlib import Path
 
 import x3dtrace
-from x3dtrace.errors import X3DWarning
-from x3dtrace.parse import SCENE_SUFFIXES as EXTENSIONS
+from x3dtrace.load.loader import SCENE_SUFFIXES as EXTENSIONS
+from x3dtrace.model.errors import X3DWarning
 
 #: Warning texts (from parse.py and flatten.py) that mean "this node type is not handled".
 _NODE_WARNINGS = [

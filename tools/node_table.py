@@ -3,7 +3,7 @@
 
     python tools/node_table.py [--undeclared-only | --declared-only]
 
-The status of every node type in ``x3dtrace.nodes.REGISTRY`` is derived from
+The status of every node type in ``x3dtrace.model.nodes.REGISTRY`` is derived from
 its declaration, not kept by hand:
 
 * **unsupported (warns)**: declared with ``supported=False``; loading warns
@@ -29,8 +29,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from x3dtrace import tessellate  # noqa: E402
-from x3dtrace.nodes import REGISTRY, NodeType  # noqa: E402
+from x3dtrace.geometry import tessellate
+from x3dtrace.model.nodes import REGISTRY, NodeType
 
 #: X3D 4.0 node types by component (ISO/IEC 19775-1:2023, clauses 7–42).
 X3D4_NODES: dict[str, tuple[str, ...]] = {

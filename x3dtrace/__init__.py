@@ -6,11 +6,11 @@
 >>> x3dtrace.save_png(image, "cube.png")
 """
 
-from .errors import FileLoc, X3DError, X3DWarning
-from .output import save_png, to_8bit
-from .render import RenderOptions
-from .scene import Scene, load, loads
+from x3dtrace._version import __version__
+from x3dtrace.model.errors import FileLoc, X3DError, X3DWarning
+from x3dtrace.output.image import save_png, to_8bit
+from x3dtrace.render import RenderOptions
+from x3dtrace.scene import Scene, load, loads
 
-__all__ = ["FileLoc", "RenderOptions", "Scene", "X3DError", "X3DWarning", "load", "loads",
+__all__ = ["__version__", "FileLoc", "RenderOptions", "Scene", "X3DError", "X3DWarning", "load", "loads",
            "save_png", "to_8bit"]
-__version__ = "0.1.0"

@@ -15,7 +15,7 @@ import signal
 import sys
 import warnings
 
-from .errors import X3DError, X3DWarning
+from x3dtrace.model.errors import X3DError, X3DWarning
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 

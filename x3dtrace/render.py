@@ -19,16 +19,21 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .accel import MAX_REACH, Accelerator
-from .animate import evaluate
-from .background import background_color
-from .errors import X3DError, warn
-from .flatten import (DEFAULT_TOLERANCE_PX, FlattenOptions, FrameScene, TessellationCache,
-                      flatten)
-from .integrator import differentials, opaque_and_plain, shade_plain_into, shade_rays
-from .kernels import ShadingTables
-from .overlay import draw as draw_lines
-from .nodes import SceneGraph
+from x3dtrace.animation.values import evaluate
+from x3dtrace.frame.flatten import TessellationCache, flatten
+from x3dtrace.frame.types import DEFAULT_TOLERANCE_PX, FlattenOptions, FrameScene
+from x3dtrace.model.errors import X3DError, warn
+from x3dtrace.model.nodes import SceneGraph
+from x3dtrace.shading.background import background_color
+from x3dtrace.shading.integrator import (
+    differentials,
+    opaque_and_plain,
+    shade_plain_into,
+    shade_rays,
+)
+from x3dtrace.shading.kernels import ShadingTables
+from x3dtrace.shading.overlay import draw as draw_lines
+from x3dtrace.trace.accel import MAX_REACH, Accelerator
 
 _FLOAT32_MAX = float(np.finfo(np.float32).max)
 
@@ -49,12 +54,12 @@ class RenderOptions:
     max_layers : surfaces a ray may pass (culled back faces) before it stops
     seed_splines : spline interpolators in the course seed's form (no F± factors)
     straighten_horizon : remove the viewpoint's roll (X_ITE's default behaviour)
-    kernel : "compiled" (numba, :mod:`x3dtrace.kernels`) or "numpy" (the term-by-term
-        reference in :mod:`x3dtrace.shade`); both give the same values
+    kernel : "compiled" (numba, :mod:`x3dtrace.shading.kernels`) or "numpy" (the term-by-term
+        reference in :mod:`x3dtrace.shading.equation`); both give the same values
     flat_normals : face normals instead of interpolated ones (speed/accuracy studies)
     texture_mode : "modulate" (X3D 4, default) or "replace" (the X3D 3 colour tables)
     texture_filter : "trilinear" (default) or "xite" (X_ITE's reference renders'
-        filter, for comparisons; it aliases: :mod:`x3dtrace.textures`)
+        filter, for comparisons; it aliases: :mod:`x3dtrace.textures.texture`)
     shadows : "x3d" (lights with shadows TRUE cast them), "all" or "none"
     resource_roots : folders texture files may be read from (set by :class:`Scene`)
     """
@@ -76,7 +81,7 @@ class RenderOptions:
     resource_roots: tuple = ()
 
     def flatten_options(self) -> FlattenOptions:
-        from .textures import FILTERS
+        from x3dtrace.textures.texture import FILTERS
         for name, value, allowed in (("texture_mode", self.texture_mode, ("modulate", "replace")),
                                      ("texture_filter", self.texture_filter, FILTERS),
                                      ("shadows", self.shadows, ("x3d", "all", "none")),

@@ -6,12 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import events
-from .flatten import TessellationCache
-from .nodes import SceneGraph
-from .parse import LoadOptions, load_file, load_string
-from .render import RenderOptions, RenderResult, render_frame
-from .textures import TextureCache
+from x3dtrace.animation import events
+from x3dtrace.frame.flatten import TessellationCache
+from x3dtrace.load.loader import LoadOptions, load_file, load_string
+from x3dtrace.model.nodes import SceneGraph
+from x3dtrace.render import RenderOptions, RenderResult, render_frame
+from x3dtrace.textures.texture import TextureCache
 
 
 class Scene:
@@ -50,7 +50,7 @@ class Scene:
 
 
 def load(path, allow_outside=(), **limits) -> Scene:
-    """Load an X3D file (XML, Classic VRML .x3dv or VRML97 .wrl).  Raises :class:`~x3dtrace.errors.X3DError`."""
+    """Load an X3D file (XML, Classic VRML .x3dv or VRML97 .wrl).  Raises :class:`~x3dtrace.model.errors.X3DError`."""
     return Scene(load_file(path, LoadOptions(allow_outside=tuple(allow_outside), **limits)),
                  allow_outside)
 

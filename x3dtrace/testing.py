@@ -6,7 +6,7 @@
 
 ``scene`` arguments take a :class:`~x3dtrace.scene.Scene`, a path to an X3D
 file, or X3D text (a string starting with ``<``).  Pixels are probed with
-:func:`x3dtrace.probe.probe_pixel` — the renderer's own numbers — and a
+:func:`x3dtrace.diagnostics.probe.probe_pixel` — the renderer's own numbers — and a
 failing pixel assertion prints the probe's term-by-term breakdown.
 """
 
@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 from numpy.testing import assert_allclose
 
-from . import metrics
-from .compare import compare_images, load_image, write_heatmap
-from .output import to_8bit
-from .probe import format_value, probe_field, probe_pixel
-from .scene import Scene, load, loads
+from x3dtrace.diagnostics import metrics
+from x3dtrace.diagnostics.compare import compare_images, load_image, write_heatmap
+from x3dtrace.diagnostics.probe import format_value, probe_field, probe_pixel
+from x3dtrace.output.image import to_8bit
+from x3dtrace.scene import Scene, load, loads
 
 #: Default tolerances: 8-bit values must be exact; linear values agree to 1e-6
 #: (the image is float32, whose spacing near 1 is 6e-8); fields to 1e-9.

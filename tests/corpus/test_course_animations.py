@@ -18,8 +18,8 @@ import warnings
 import pytest
 
 import x3dtrace
-from x3dtrace.compare import compare_scene
 from tests.conftest import COURSE, requires_shared
+from x3dtrace.diagnostics.compare import compare_scene
 
 pytestmark = [requires_shared, pytest.mark.corpus]
 

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import x3dtrace
-from x3dtrace.compare import compare_scene
 from tests.conftest import COURSE, requires_shared
+from x3dtrace.diagnostics.compare import compare_scene
 
 pytestmark = [requires_shared, pytest.mark.corpus]
 
@@ -60,7 +60,7 @@ TEXTURED = [s for s in ALL if s.startswith(LATER)]
 #: Measured shares within 4 levels with x3dtrace's default (trilinear) filter, and why
 #: they fall short of 97 %: the references' filter is not trilinear.  X_ITE's default
 #: TextureQuality MEDIUM asks for NEAREST_MIPMAP_LINEAR, and on the SwiftShader GPU of
-#: those renders the mip levels come out point-decimated (x3dtrace.textures, filter
+#: those renders the mip levels come out point-decimated (x3dtrace.textures.texture, filter
 #: "xite"), so the moiré plane's far end shows whole stripes and insper.png's letter
 #: edges are sharper than a trilinear lookup.  Held at those figures so a regression shows.
 TEXTURE_FLOOR = {"texturas/moire/moire.x3d": 0.89, "texturas/textura/textura.x3d": 0.92,

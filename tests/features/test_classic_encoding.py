@@ -15,8 +15,8 @@ from numpy.testing import assert_array_equal
 
 import x3dtrace
 from tests.conftest import SCENES, x3d
-from x3dtrace.nodes import Node
-from x3dtrace.parse import load_string
+from x3dtrace.load.loader import load_string
+from x3dtrace.model.nodes import Node
 
 
 def image8(path, w=151, h=101):

@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 
 import x3dtrace
 from tests.conftest import x3d
-from x3dtrace.elevation import elevation_grid, grid_points
+from x3dtrace.geometry.elevation import elevation_grid, grid_points
 
 
 def test_vertex_positions_by_hand():

@@ -14,7 +14,7 @@ from numpy.testing import assert_allclose
 
 import x3dtrace
 from tests.conftest import x3d
-from x3dtrace.extrusion import extrusion, extrusion_points, spine_frames
+from x3dtrace.geometry.extrusion import extrusion, extrusion_points, spine_frames
 
 SQUARE = [(1, 1), (1, -1), (-1, -1), (-1, 1), (1, 1)]     # the default crossSection
 

@@ -10,10 +10,10 @@ from numpy.testing import assert_allclose
 
 import x3dtrace
 from tests.conftest import x3d
-from x3dtrace import geometry2d as g2
-from x3dtrace import lines
-from x3dtrace.animate import FieldValues
-from x3dtrace.nodes import REGISTRY
+from x3dtrace.animation.values import FieldValues
+from x3dtrace.geometry import geometry2d as g2
+from x3dtrace.geometry import lines
+from x3dtrace.model.nodes import REGISTRY
 
 N = g2.DEFAULT_SEGMENTS
 
@@ -155,7 +155,7 @@ def test_line_set_and_point_set(quiet_lines):
 
 
 def test_line_nodes_make_no_triangles_and_say_so_until_the_overlay_draws_them():
-    from x3dtrace.nodes import LINES_DRAWN
+    from x3dtrace.model.nodes import LINES_DRAWN
     for name in ("IndexedLineSet", "LineSet", "PointSet", "Arc2D", "Circle2D", "Polyline2D",
                  "Polypoint2D"):
         assert "lines" in REGISTRY[name].roles

@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 import x3dtrace
 from tests.conftest import x3d
 from x3dtrace import X3DError
-from x3dtrace.animate import evaluate
+from x3dtrace.animation.values import evaluate
 
 LAMP = x3d('<Transform DEF="Arm"><Shape><Appearance><Material DEF="Glass" '
            'diffuseColor="1 0 0"/></Appearance><Box/></Shape></Transform>'

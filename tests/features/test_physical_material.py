@@ -87,7 +87,7 @@ def test_emissive_only_and_no_nan_at_zero_roughness():
 
 
 def test_probe_reports_the_physical_terms():
-    from x3dtrace.probe import format_pixel, probe_pixel
+    from x3dtrace.diagnostics.probe import format_pixel, probe_pixel
     scene = x3dtrace.loads(quad('baseColor="0.8 0.3 0.1" metallic="0.3" roughness="0.8"',
                                 "-0.8660254 0 -0.5"))
     p = probe_pixel(scene, 32, 32, 65, 65)

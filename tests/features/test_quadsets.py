@@ -11,7 +11,7 @@ from numpy.testing import assert_allclose
 
 import x3dtrace
 from tests.conftest import x3d
-from x3dtrace.elevation import indexed_quad_set, quad_set
+from x3dtrace.geometry.elevation import indexed_quad_set, quad_set
 
 CUBE = np.array([(x, y, z) for z in (0, 1) for y in (0, 1) for x in (0, 1)], float)
 # Six outward faces (counter-clockwise seen from outside) of the unit cube.

@@ -17,8 +17,8 @@ from numpy.testing import assert_allclose
 
 import x3dtrace
 from tests.conftest import SCENES, x3d
-from x3dtrace import script
-from x3dtrace.animate import evaluate
+from x3dtrace.animation import script
+from x3dtrace.animation.values import evaluate
 
 COVERAGE = SCENES / "coverage"
 
@@ -73,7 +73,7 @@ def test_script_from_a_local_js_file_with_events_processed():
         assert_allclose(rotation, [0, 1, 0, 2 * math.pi * f], atol=1e-12)
         assert values.get(graph.defs["Pick"], "whichChoice") == math.floor(f * 4)
         # stamp is set in eventsProcessed() from Browser.getCurrentTime().
-        from x3dtrace.events import cascade
+        from x3dtrace.animation.events import cascade
         log = {}
         cascade(graph, t, log=log)
         assert log[(graph.defs["Spinner"].serial, "stamp")] == t

@@ -9,7 +9,7 @@ import pytest
 
 import x3dtrace
 from tests.conftest import x3d
-from x3dtrace.nodes import REGISTRY, Access
+from x3dtrace.model.nodes import REGISTRY, Access
 
 IGNORED = ("TouchSensor", "PlaneSensor", "SphereSensor", "CylinderSensor", "ProximitySensor",
            "VisibilitySensor", "KeySensor", "StringSensor", "LoadSensor", "TransformSensor",

@@ -13,7 +13,7 @@ from numpy.testing import assert_allclose
 
 import x3dtrace
 from tests.conftest import x3d
-from x3dtrace import text
+from x3dtrace.geometry import text
 
 pytest.importorskip("fontTools", reason="Text needs fontTools (a dependency of x3dtrace)")
 from fontTools.pens.areaPen import AreaPen  # noqa: E402

@@ -6,9 +6,9 @@ from numpy.testing import assert_allclose
 from PIL import Image
 
 import x3dtrace
-from x3dtrace import X3DError, X3DWarning
-from x3dtrace.textures import Texture, pixel_texture_image
 from tests.conftest import x3d
+from x3dtrace import X3DError, X3DWarning
+from x3dtrace.textures.texture import Texture, pixel_texture_image
 
 
 def quad_scene(appearance, tex_coord="0 0 1 0 1 1 0 1", extra=""):

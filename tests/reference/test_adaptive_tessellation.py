@@ -2,7 +2,7 @@
 
 Scene: scenes/bench/spheres_sizes.x3d, twelve spheres of 1 to 400 pixels in
 radius at 2048x1024 (a 1024x1024 view cannot hold a 400-pixel sphere and
-eleven others without overlaps).  Reference: x3dtrace.analytic (exact
+eleven others without overlaps).  Reference: x3dtrace.diagnostics.analytic (exact
 ray–sphere intersections through the renderer's own camera rays), so a
 pixel's coverage differs only where the tessellated silhouette does.
 
@@ -22,10 +22,11 @@ import numpy as np
 
 import x3dtrace
 from tests.conftest import SCENES
-from x3dtrace import tessellate
-from x3dtrace.analytic import render_analytic
-from x3dtrace.animate import evaluate
-from x3dtrace.flatten import FlattenOptions, flatten
+from x3dtrace.animation.values import evaluate
+from x3dtrace.diagnostics.analytic import render_analytic
+from x3dtrace.frame.flatten import flatten
+from x3dtrace.frame.types import FlattenOptions
+from x3dtrace.geometry import tessellate
 
 SCENE = SCENES / "bench" / "spheres_sizes.x3d"
 W, H = 2048, 1024

@@ -1,4 +1,4 @@
-"""The analytic reference (x3dtrace.analytic) against hand-computed values, an
+"""The analytic reference (x3dtrace.diagnostics.analytic) against hand-computed values, an
 independent closed form, and the tracer at fine tessellation.
 
 References: the seed cube's front-face centre (168, 168, 15) (X3D-NOTES 1.1,
@@ -14,8 +14,8 @@ from numpy.testing import assert_allclose
 import x3dtrace
 from tests.conftest import SCENES, x3d
 from tests.reference import test_ellipsoid_normals as ellipsoid
-from x3dtrace import metrics
-from x3dtrace.analytic import analytic_frame, intersect, render_analytic
+from x3dtrace.diagnostics import metrics
+from x3dtrace.diagnostics.analytic import analytic_frame, intersect, render_analytic
 from x3dtrace.render import sample_offsets
 
 

@@ -8,9 +8,8 @@ exact N·H instead of the deck's rounded 0.9.
 import math
 
 import numpy as np
-from numpy.testing import assert_allclose
-
 import pytest
+from numpy.testing import assert_allclose
 
 import x3dtrace
 from tests.conftest import SCENES

@@ -18,8 +18,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 import x3dtrace
-from x3dtrace.animate import evaluate
 from tests.conftest import ROOT, course, requires_shared, x3d
+from x3dtrace.animation.values import evaluate
 
 OURS = ROOT / "scenes" / "spline.x3d"
 SCENES = [pytest.param(OURS, id="scenes/spline.x3d"),

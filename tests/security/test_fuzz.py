@@ -37,9 +37,9 @@ from hypothesis import strategies as st
 from lxml import etree
 
 import x3dtrace
-from x3dtrace import fields as F
-from x3dtrace.errors import X3DError, X3DWarning
-from x3dtrace.nodes import REGISTRY, Access
+from x3dtrace.model import fields as F
+from x3dtrace.model.errors import X3DError, X3DWarning
+from x3dtrace.model.nodes import REGISTRY, Access
 
 # -- field strings ------------------------------------------------------------------------
 

@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from x3dtrace import output
 from tests.conftest import ROOT, SCENES
+from x3dtrace.output import image as output
 
 X3DTRACE = Path(sys.executable).with_name("x3dtrace")
 if not X3DTRACE.exists():                              # not run from the project's venv

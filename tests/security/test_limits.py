@@ -19,10 +19,13 @@ import numpy as np
 import pytest
 
 import x3dtrace
-from x3dtrace import X3DError, parse, render, tessellate
-from x3dtrace.animate import evaluate
-from x3dtrace.flatten import FlattenOptions, flatten
 from tests.conftest import ROOT, SCENES, x3d
+from x3dtrace import X3DError, render
+from x3dtrace.animation.values import evaluate
+from x3dtrace.frame.flatten import flatten
+from x3dtrace.frame.types import FlattenOptions
+from x3dtrace.geometry import tessellate
+from x3dtrace.load import loader as parse
 
 CUBE = SCENES / "cube.x3d"
 
@@ -270,7 +273,8 @@ def test_cycle_count_overflow_is_not_an_overflow_error(cycle, t):
 
 def test_cycle_start_without_the_overflowing_quotient():
     import math
-    from x3dtrace.timesensor import timesensor_state
+
+    from x3dtrace.animation.timesensor import timesensor_state
     # 1.0 is an exact multiple of the smallest denormal: the cycle began at t = 1.0.
     state = timesensor_state(1.0, cycle_interval=5e-324, loop=True)
     assert state.cycle_time == 1.0 and state.fraction == 1.0

@@ -21,9 +21,9 @@ import pytest
 from PIL import Image
 
 import x3dtrace
+from tests.conftest import x3d
 from x3dtrace import X3DError, X3DWarning
 from x3dtrace.cli import main
-from tests.conftest import x3d
 
 OUTSIDE_SCENE = x3d('<Shape DEF="FROM_OUTSIDE"><Box/></Shape>')
 

@@ -11,7 +11,7 @@ import pytest
 
 import x3dtrace
 from tests.conftest import x3d
-from x3dtrace.animate import evaluate
+from x3dtrace.animation.values import evaluate
 
 VALUES = ["1", "NaN", "Infinity", "null", "undefined", "'abc'", "[]", "[1,2]", "[1,2,3]",
           "[1,2,3,4,5]", "{}", "{x:1}", "new SFVec3f(1,2,3)", "new SFRotation(0,1,0,1)",

@@ -26,8 +26,8 @@ import numpy as np
 import pytest
 
 import x3dtrace
-from x3dtrace import X3DError, X3DWarning
 from tests.conftest import ROOT, x3d
+from x3dtrace import X3DError, X3DWarning
 
 SECRET = "TOPSECRET-7f3a9c"
 

@@ -17,8 +17,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 import x3dtrace
-from x3dtrace import X3DError
 from tests.conftest import SCENES, x3d
+from x3dtrace import X3DError
 
 CUBE_BODY = (SCENES / "cube.x3d").read_text().split("<Scene>")[1].split("</Scene>")[0]
 

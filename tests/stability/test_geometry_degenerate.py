@@ -18,8 +18,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 import x3dtrace
-from x3dtrace import X3DError, X3DWarning
 from tests.conftest import x3d
+from x3dtrace import X3DError, X3DWarning
 
 OD = np.array([0.25, 0.5, 0.75])
 LIT = (f'<Appearance><Material diffuseColor="{OD[0]} {OD[1]} {OD[2]}" ambientIntensity="0"/>'
@@ -232,7 +232,7 @@ def test_huge_primitive_under_an_ortho_viewpoint(geometry):
 def test_double_sided_card_is_opaque_from_both_sides(index):
     """A quad and its reverse, solid TRUE, as exporters write two-sided geometry: the
     ray meets both at the same t, and when Embree returns the back face the tracer
-    takes the front face lying on it (x3dtrace.coincident) instead of skipping both.
+    takes the front face lying on it (x3dtrace.trace.coincident) instead of skipping both.
     Seen from the default Viewpoint (z = 10, fieldOfView π/4) the 2×2 square spans
     ±1/(10·tan(π/8))·20.5 ≈ ±4.95 pixels around the centre of the 41×41 image."""
     text = x3d('<NavigationInfo headlight="false"/><DirectionalLight direction="0 0 -1"/>'

@@ -21,8 +21,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 import x3dtrace
-from x3dtrace import X3DError
 from tests.conftest import x3d
+from x3dtrace import X3DError
 
 OD = np.array([0.6, 0.4, 0.2])
 OS = np.array([0.25, 0.45, 0.65])

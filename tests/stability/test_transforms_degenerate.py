@@ -25,10 +25,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 import x3dtrace
-from x3dtrace import X3DError
-from x3dtrace import tessellate
-from x3dtrace import transforms as tf
 from tests.conftest import x3d
+from x3dtrace import X3DError
+from x3dtrace.geometry import tessellate
+from x3dtrace.model import transforms as tf
 
 OD = np.array([0.5, 0.25, 1.0])
 MATERIAL = f'<Material diffuseColor="{OD[0]} {OD[1]} {OD[2]}" ambientIntensity="0"/>'
@@ -73,7 +73,7 @@ def test_two_sided_shape_squashed_flat_is_lit_with_the_plane_normal(geometry):
 @pytest.mark.parametrize("geometry", ["<Box/>", "<Sphere/>"])
 def test_solid_shape_squashed_flat_shows_its_top(geometry):
     """Top and bottom coincide: where Embree returns the (culled) bottom, the tracer
-    takes the top lying on it (x3dtrace.coincident) instead of showing the background."""
+    takes the top lying on it (x3dtrace.trace.coincident) instead of showing the background."""
     result = render(SQUASHED.format(geometry=geometry))
     centre = result.color[12:21, 12:21].reshape(-1, 3)
     assert_allclose(centre, np.broadcast_to(OD, centre.shape), rtol=0, atol=1e-6)

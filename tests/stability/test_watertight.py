@@ -9,7 +9,7 @@ same float32 values.
 
 Three ways in:
 
-* rays built directly with x3dtrace.accel.Accelerator from 24 camera positions
+* rays built directly with x3dtrace.trace.accel.Accelerator from 24 camera positions
   to every vertex and to points at 1/4, 1/2 and 4/5 of every edge (also with the
   scene moved to 1e5, where the float32 re-centring matters); a ray leaks when
   its first hit is not at the aimed point (within 1e-5 of its distance);
@@ -32,10 +32,11 @@ import numpy as np
 import pytest
 
 import x3dtrace
-from x3dtrace.accel import Accelerator
-from x3dtrace.animate import evaluate
-from x3dtrace.flatten import FlattenOptions, flatten
 from tests.conftest import x3d
+from x3dtrace.animation.values import evaluate
+from x3dtrace.frame.flatten import flatten
+from x3dtrace.frame.types import FlattenOptions
+from x3dtrace.trace.accel import Accelerator
 
 IFS_CUBE = ('<IndexedFaceSet coordIndex="0 1 2 3 -1 7 6 5 4 -1 0 4 5 1 -1 1 5 6 2 -1 '
             '2 6 7 3 -1 3 7 4 0 -1"><Coordinate point="-1 -1 1 1 -1 1 1 1 1 -1 1 1 -1 -1 -1 '

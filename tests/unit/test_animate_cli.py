@@ -13,8 +13,8 @@ import time
 import pytest
 from PIL import Image
 
-from x3dtrace import cli
 from tests.conftest import ROOT
+from x3dtrace import cli
 
 SPLINE = ROOT / "scenes" / "spline.x3d"
 EXE = [sys.executable, "-m", "x3dtrace.cli"]
@@ -137,12 +137,11 @@ def test_a_bad_scene_names_file_and_line(tmp_path, run):
 
 def test_progress_bar_on_a_terminal_only(tmp_path):
     pytest.importorskip("tqdm")
-    import pty
-    import threading
-
     import fcntl
+    import pty
     import struct
     import termios
+    import threading
 
     master, slave = pty.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # 100 columns

@@ -5,8 +5,8 @@ import re
 import pytest
 
 import x3dtrace
-from x3dtrace import X3DError, X3DWarning
 from tests.conftest import x3d
+from x3dtrace import X3DError, X3DWarning
 
 
 def load(text, tmp_path, name="scene.x3d"):

@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from x3dtrace.camera import Camera
+from x3dtrace.frame.camera import Camera
 from x3dtrace.render import sample_offsets
 
 

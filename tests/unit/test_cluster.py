@@ -1,4 +1,4 @@
-"""Rendering on a dask.distributed cluster (x3dtrace.cluster): content keys, bundles,
+"""Rendering on a dask.distributed cluster (x3dtrace.output.cluster): content keys, bundles,
 LocalCluster runs equal to serial ones, a worker killed mid-sequence, the CLI.
 
 Clusters are LocalClusters on 127.0.0.1 (two single-threaded worker processes),
@@ -17,13 +17,19 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from x3dtrace import X3DError, X3DWarning, load
-from x3dtrace.sequence import FrameFiles, SequenceJob, frame_times, parse_output, render_sequence
 from tests.conftest import ROOT, x3d
+from x3dtrace import X3DError, X3DWarning, load
+from x3dtrace.output.sequence import (
+    FrameFiles,
+    SequenceJob,
+    frame_times,
+    parse_output,
+    render_sequence,
+)
 
 distributed = pytest.importorskip("distributed", reason="the cluster extra is not installed")
 
-from x3dtrace import cluster  # noqa: E402  (after the skip: it needs nothing, but its tests do)
+from x3dtrace.output import cluster
 
 SPLINE = ROOT / "scenes" / "spline.x3d"
 W, H = 64, 48

@@ -17,9 +17,9 @@ from PIL import Image
 
 import x3dtrace
 from tests.conftest import COURSE, SCENES, requires_shared
-from x3dtrace import metrics
 from x3dtrace.cli import main
-from x3dtrace.compare import compare_scene
+from x3dtrace.diagnostics import metrics
+from x3dtrace.diagnostics.compare import compare_scene
 
 W, H, K = 40, 30, 10
 

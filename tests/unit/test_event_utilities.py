@@ -5,8 +5,8 @@ import pytest
 
 import x3dtrace
 from tests.conftest import x3d
-from x3dtrace.animate import evaluate
-from x3dtrace.events import cascade
+from x3dtrace.animation.events import cascade
+from x3dtrace.animation.values import evaluate
 
 CHAIN = x3d(
     '<TimeSensor DEF="ts" cycleInterval="4" loop="true"/>'

@@ -1,6 +1,6 @@
-"""The ROUTE event cascade (x3dtrace.events) through whole scenes (X3D-NOTES section 5).
+"""The ROUTE event cascade (x3dtrace.animation.events) through whole scenes (X3D-NOTES section 5).
 
-Each test loads a small scene, asks ``x3dtrace.animate.evaluate`` for field
+Each test loads a small scene, asks ``x3dtrace.animation.values.evaluate`` for field
 values at a time, and, where a field is rendered, checks the image follows.
 The images are tiny (at most 41×31, 1 sample per pixel).
 """
@@ -12,10 +12,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 import x3dtrace
-from x3dtrace import X3DError, X3DWarning
-from x3dtrace import interpolate as ip
-from x3dtrace.animate import evaluate
 from tests.conftest import x3d
+from x3dtrace import X3DError, X3DWarning
+from x3dtrace.animation import interpolate as ip
+from x3dtrace.animation.values import evaluate
 
 W, H = 41, 31
 CENTRE = (H // 2, W // 2)

@@ -1,4 +1,4 @@
-"""Interpolators (x3dtrace.interpolate) against X3D-NOTES.md section 6 and hand-derived values."""
+"""Interpolators (x3dtrace.animation.interpolate) against X3D-NOTES.md section 6 and hand-derived values."""
 
 import math
 
@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from x3dtrace import interpolate as I
-from x3dtrace.errors import GeometryError
+from x3dtrace.animation import interpolate as I
+from x3dtrace.model.errors import GeometryError
 
 EXACT = dict(rtol=0, atol=1e-9)       # values derived exactly by hand
 PRINTED = dict(rtol=0, atol=1e-5)     # values from the notes' tables, rounded as printed

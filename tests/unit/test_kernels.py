@@ -46,12 +46,13 @@ def test_compiled_equals_numpy(text):
 
 def test_compiled_equals_numpy_in_float64():
     """Below float32 output rounding: both paths on the same hits, normals and lighting."""
-    from x3dtrace.accel import Accelerator
-    from x3dtrace.integrator import trace
-    from x3dtrace.kernels import ShadingTables, shade_surface, shading_normals
-    from x3dtrace.materials import shading_normals as reference_normals, surface
     from x3dtrace.render import sample_offsets
-    from x3dtrace.shade import shade
+    from x3dtrace.shading.equation import shade
+    from x3dtrace.shading.integrator import trace
+    from x3dtrace.shading.kernels import ShadingTables, shade_surface, shading_normals
+    from x3dtrace.shading.surface import shading_normals as reference_normals
+    from x3dtrace.shading.surface import surface
+    from x3dtrace.trace.accel import Accelerator
 
     scene = x3dtrace.loads(x3d('<Viewpoint position="0 1 7"/>' + LIGHTS + SHAPES))
     frame = scene.render_result(64, 48, shadows="all").frame

@@ -1,4 +1,4 @@
-"""Unit tests for x3dtrace.meshes (X3D mesh fields -> LocalMesh).
+"""Unit tests for x3dtrace.geometry.meshes (X3D mesh fields -> LocalMesh).
 
 Reference values are worked out by hand from the X3D rules in
 X3D-NOTES.md section 2; each test says where its numbers come from.
@@ -12,8 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from x3dtrace.errors import GeometryError
-from x3dtrace.meshes import (
+from x3dtrace.geometry.meshes import (
     bbox_texcoords,
     indexed_face_set,
     indexed_triangle_fan_set,
@@ -23,6 +22,7 @@ from x3dtrace.meshes import (
     triangle_set,
     triangle_strip_set,
 )
+from x3dtrace.model.errors import GeometryError
 
 TOL = dict(rtol=0, atol=1e-12)
 S2 = math.sqrt(2.0)
@@ -642,7 +642,7 @@ def test_random_meshes_give_unit_front_facing_normals(seed, crease, ccw, convex)
 def test_components_label_each_node_with_its_components_smallest_node(graph):
     # Reference by hand-rolled flood fill: the label of a node is the smallest node
     # reachable from it (crease smoothing numbers its corner groups by it).
-    from x3dtrace.meshes import _components
+    from x3dtrace.geometry.meshes import _components
 
     n, links = graph
     neighbours = [set() for _ in range(n)]

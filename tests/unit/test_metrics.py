@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from x3dtrace import metrics
+from x3dtrace.diagnostics import metrics
 
 
 def image(h=4, w=5, value=100):

@@ -17,8 +17,8 @@ import x3dtrace
 from tests.conftest import SCENES, x3d
 from x3dtrace.cli import main
 from x3dtrace.commands import probe as probe_command
-from x3dtrace.errors import X3DError
-from x3dtrace.passes import KINDS, render_pass, render_passes, visualise
+from x3dtrace.diagnostics.passes import KINDS, render_pass, render_passes, visualise
+from x3dtrace.model.errors import X3DError
 
 W, H = 64, 48
 SPHERE = x3d('<Viewpoint position="0 0 3"/><NavigationInfo headlight="false"/>'

@@ -21,9 +21,9 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 import x3dtrace
 from tests.conftest import SCENES, x3d
-from x3dtrace.animate import evaluate
+from x3dtrace.animation.values import evaluate
 from x3dtrace.cli import main
-from x3dtrace.probe import event_log, prepare, probe_field, probe_pixel, probe_setup
+from x3dtrace.diagnostics.probe import event_log, prepare, probe_field, probe_pixel, probe_setup
 
 CUBE = str(SCENES / "cube.x3d")
 SPLINE = str(SCENES / "spline.x3d")
@@ -54,8 +54,10 @@ def test_seed_cube_centre_json(capsys):
     d = run_json(capsys, "probe", CUBE, "--pixel", "75", "50", "--size", "151x101", "--json")
     assert d["hit"] is True
     assert d["path"] == ["Transform", "Shape"] and d["geometry"] == "Box"
-    assert_allclose(d["point"], [0, 0, 1], atol=1e-12)
-    assert_allclose(d["distance"], 9.0, atol=1e-12)          # eye at z = 10
+    # The hit distance comes from Embree in float32: at t = 9 one ulp is 9.5e-7, and
+    # which side of 9 it rounds to depends on the CPU's code path (seen: 9 - 1 ulp).
+    assert_allclose(d["point"], [0, 0, 1], atol=2e-6)
+    assert_allclose(d["distance"], 9.0, atol=2e-6)           # eye at z = 10
     assert_allclose(d["normal"], [0, 0, 1], atol=1e-12)
     assert_allclose(d["view"], [0, 0, 1], atol=1e-12)
     assert d["lit"] is True and d["exponent"] == pytest.approx(25.6, abs=1e-12)

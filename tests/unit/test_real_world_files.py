@@ -58,7 +58,7 @@ def test_matrix_and_double_vector_fields_in_prototypes(ftype, value, shape):
     text = x3d(f'<ProtoDeclare name="P"><ProtoInterface><field name="m" type="{ftype}" '
                f'accessType="initializeOnly" value="{value}"/></ProtoInterface>'
                '<ProtoBody><Group/></ProtoBody></ProtoDeclare><ProtoInstance name="P"/>')
-    from x3dtrace.fields import BY_NAME
+    from x3dtrace.model.fields import BY_NAME
     assert BY_NAME[ftype].parse(value).shape == shape
     x3dtrace.loads(text)                                   # loads without an error
 

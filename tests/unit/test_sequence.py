@@ -1,4 +1,4 @@
-"""Frame sequences (x3dtrace.sequence): frame times, outputs, parallel jobs, resume, writers.
+"""Frame sequences (x3dtrace.output.sequence): frame times, outputs, parallel jobs, resume, writers.
 
 Scenes are rendered tiny (24×18 or so, 1 sample per pixel) and for a few frames.
 """
@@ -13,11 +13,20 @@ import pytest
 from PIL import Image
 
 import x3dtrace
-from x3dtrace import X3DError, X3DWarning
-from x3dtrace import tessellate
-from x3dtrace.sequence import (STAGES, AnimationFile, FrameFiles, SequenceJob, frame_count,
-                               frame_durations_ms, frame_times, parse_output, render_sequence)
 from tests.conftest import ROOT, course, requires_shared, x3d
+from x3dtrace import X3DError, X3DWarning
+from x3dtrace.geometry import tessellate
+from x3dtrace.output.sequence import (
+    STAGES,
+    AnimationFile,
+    FrameFiles,
+    SequenceJob,
+    frame_count,
+    frame_durations_ms,
+    frame_times,
+    parse_output,
+    render_sequence,
+)
 
 SPLINE = ROOT / "scenes" / "spline.x3d"
 W, H = 24, 18
@@ -137,7 +146,7 @@ def test_resume_skips_complete_frames_and_redoes_the_rest(tmp_path, monkeypatch)
     (tmp_path / ".f_03.png.abc123.part").write_bytes(b"half a frame")   # a killed write
     (tmp_path / ".other.png.x.part").write_bytes(b"not ours")
     rendered = []
-    from x3dtrace import sequence
+    from x3dtrace.output import sequence
 
     original = sequence._FrameRenderer.render
 
@@ -257,7 +266,8 @@ def test_load_warnings_are_shown_once_whatever_the_jobs(tmp_path):
 
 
 def test_render_warnings_travel_back_from_workers_and_show_once(tmp_path, monkeypatch):
-    from x3dtrace import errors, sequence
+    from x3dtrace.model import errors
+    from x3dtrace.output import sequence
 
     scene = x3dtrace.load(SPLINE)
     original = scene.render_result
@@ -306,7 +316,7 @@ def test_the_moving_sphere_is_tessellated_once(tmp_path, monkeypatch, path):
     render_sequence(SequenceJob(path, 160, 120, spp=1), times,
                     FrameFiles(str(tmp_path / "f_%02d.png")), scene=scene)
     assert len(calls) == 1 and calls[0][0] == "Sphere", calls
-    positions = {tuple(x3dtrace.animate.evaluate(scene.graph, t).get(
+    positions = {tuple(x3dtrace.animation.values.evaluate(scene.graph, t).get(
         scene.graph.node("esfera"), "translation")) for t in times}
     assert len(positions) == 24                                    # it did move
 
@@ -341,7 +351,7 @@ def test_workers_leave_no_processes_behind(tmp_path):
 
 
 def test_progress_without_tqdm_is_a_counter_with_eta(monkeypatch, capsys):
-    from x3dtrace.sequence import _Progress
+    from x3dtrace.output.sequence import _Progress
 
     monkeypatch.setitem(sys.modules, "tqdm", None)
     bar = _Progress(2, enabled=True)

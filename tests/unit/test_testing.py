@@ -11,7 +11,7 @@ from PIL import Image
 
 import x3dtrace
 from tests.conftest import SCENES, x3d
-from x3dtrace.errors import X3DError
+from x3dtrace.model.errors import X3DError
 from x3dtrace.testing import as_scene, assert_field, assert_images_close, assert_pixel
 
 CUBE = SCENES / "cube.x3d"

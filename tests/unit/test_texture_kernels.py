@@ -1,12 +1,12 @@
 """The compiled texture lookups give the readable numpy versions' values (to 1e-12):
-x3dtrace.texture_kernels against Texture.sample and materials.footprint."""
+x3dtrace.textures.kernels against Texture.sample and materials.footprint."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 import x3dtrace
-from x3dtrace.textures import Texture
+from x3dtrace.textures.texture import Texture
 
 
 @pytest.mark.parametrize("channels", [1, 2, 3, 4])
@@ -39,8 +39,8 @@ def test_footprint_kernel_and_textured_render_equal_the_numpy_path():
 
 
 def test_footprint_kernel_equals_the_numpy_footprint():
-    from x3dtrace.integrator import differentials
-    from x3dtrace.materials import footprint
+    from x3dtrace.shading.integrator import differentials
+    from x3dtrace.shading.surface import footprint
     scene = x3dtrace.loads(
         "<X3D><Scene><Viewpoint position='0.3 1 3'/><Shape><Appearance>"
         "<PixelTexture image='1 1 1 0xFF'/></Appearance><Sphere/></Shape></Scene></X3D>")

@@ -1,4 +1,4 @@
-"""TimeSensor in closed form (x3dtrace.timesensor) against X3D-NOTES.md section 5."""
+"""TimeSensor in closed form (x3dtrace.animation.timesensor) against X3D-NOTES.md section 5."""
 
 import math
 
@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from x3dtrace import interpolate
-from x3dtrace.errors import GeometryError
-from x3dtrace.timesensor import TimeSensorState, check_timesensor, timesensor_state
+from x3dtrace.animation import interpolate
+from x3dtrace.animation.timesensor import TimeSensorState, check_timesensor, timesensor_state
+from x3dtrace.model.errors import GeometryError
 
 
 @pytest.mark.parametrize("ci", [0.0, -1.0, float("nan"), float("inf")])

@@ -5,7 +5,7 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 
-from x3dtrace import transforms as tf
+from x3dtrace.model import transforms as tf
 
 
 def test_seed_normal_under_scale():

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import sys
 
-from ..errors import X3DError
-from .options import add_scene_options, positive_int, render_kwargs
+from x3dtrace.commands.options import add_scene_options, positive_int, render_kwargs
+from x3dtrace.model.errors import X3DError
 
 #: Samples per pixel: the same default as ``render``, so a frame equals the still.
 SPP_DEFAULT = 4
@@ -37,8 +37,14 @@ def default_duration(scene) -> float:
 
 
 def run(args) -> int:
-    from ..sequence import SequenceJob, frame_count, frame_times, parse_output, render_sequence
-    from .options import load_scene
+    from x3dtrace.commands.options import load_scene
+    from x3dtrace.output.sequence import (
+        SequenceJob,
+        frame_count,
+        frame_times,
+        parse_output,
+        render_sequence,
+    )
 
     if args.scheduler is not None and args.jobs > 1:
         raise X3DError("--jobs and --scheduler exclude each other (with --scheduler local:N, "
@@ -47,7 +53,7 @@ def run(args) -> int:
         raise X3DError("--shared-path needs --scheduler (it says how cluster workers read the "
                        "scene)")
     if args.scheduler is not None:
-        from ..cluster import check_scheduler
+        from x3dtrace.output.cluster import check_scheduler
 
         check_scheduler(args.scheduler)                # bad address, no dask: fail now
     output = parse_output(args.output)                 # bad output: fail before loading

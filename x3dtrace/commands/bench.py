@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import json
 
-from .options import add_scene_options, load_scene, render_kwargs
+from x3dtrace.commands.options import add_scene_options, load_scene, render_kwargs
 
 
 def run(args) -> int:
-    from ..bench import bench
+    from x3dtrace.diagnostics.bench import bench
 
     scene = load_scene(args)
     result = bench(scene, *args.size, spp=args.spp, repeats=args.repeats, time_s=args.time,

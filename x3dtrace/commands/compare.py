@@ -4,7 +4,7 @@
     x3dtrace compare SCENE.x3d B.png [--time T] [--viewpoint V] [--straighten-horizon] …
 
 A scene as A is rendered at B's size with one ray per pixel and compared with
-:func:`x3dtrace.compare.compare_scene`, the function behind
+:func:`x3dtrace.diagnostics.compare.compare_scene`, the function behind
 ``tools/compare_refs.py``, so the figures are that tool's.  Exit status: 0 when
 the fraction of pixels whose worst channel differs by more than --tolerance
 levels is at most --max-fraction, 1 when it is more, 2 on bad input.
@@ -16,8 +16,7 @@ import argparse
 import json
 from pathlib import Path
 
-from .options import positive_int
-
+from x3dtrace.commands.options import positive_int
 
 
 def _levels(text: str) -> int:
@@ -53,10 +52,15 @@ def _row(name: str, e) -> str:
 
 
 def run(args) -> int:
-    from ..compare import compare_images, compare_scene, load_image, write_heatmap
-    from ..errors import X3DError
-    from ..parse import SCENE_SUFFIXES
-    from ..probe import jsonable
+    from x3dtrace.diagnostics.compare import (
+        compare_images,
+        compare_scene,
+        load_image,
+        write_heatmap,
+    )
+    from x3dtrace.diagnostics.probe import jsonable
+    from x3dtrace.load.loader import SCENE_SUFFIXES
+    from x3dtrace.model.errors import X3DError
 
     a_path, b_path = Path(args.a), Path(args.b)
     if b_path.suffix.lower() in SCENE_SUFFIXES:
@@ -68,7 +72,7 @@ def run(args) -> int:
               "size": [width, height], "tolerance": args.tolerance,
               "max_fraction": args.max_fraction, "region": args.region}
     if scene_mode:
-        from ..scene import load
+        from x3dtrace.scene import load
 
         scene = load(a_path, allow_outside=args.allow_outside)
         cmp = compare_scene(scene, b_path, time=args.time, tolerance=args.tolerance,

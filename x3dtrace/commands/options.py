@@ -65,5 +65,5 @@ def render_kwargs(args) -> dict:
 
 
 def load_scene(args):
-    from ..scene import load
+    from x3dtrace.scene import load
     return load(args.scene, allow_outside=args.allow_outside)

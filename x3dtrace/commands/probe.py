@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import json
 
-from .options import add_scene_options, load_scene, render_kwargs
+from x3dtrace.commands.options import add_scene_options, load_scene, render_kwargs
 
 
 def run(args) -> int:
-    from ..errors import X3DError
+    from x3dtrace.model.errors import X3DError
 
     scene = load_scene(args)
     if args.pass_kind is not None:
@@ -21,11 +21,11 @@ def run(args) -> int:
     if args.output is not None:
         raise X3DError("-o/--output goes with --pass (probe --pixel and --field print)")
     if args.field is not None:
-        from ..probe import probe_field
+        from x3dtrace.diagnostics.probe import probe_field
 
         probe = probe_field(scene, args.field, args.time, seed_splines=args.seed_splines)
     else:
-        from ..probe import probe_pixel
+        from x3dtrace.diagnostics.probe import probe_pixel
 
         width, height = args.size
         x, y = args.pixel
@@ -39,7 +39,7 @@ def run(args) -> int:
 
 
 def _run_pass(scene, args) -> int:
-    from ..passes import write_pass
+    from x3dtrace.commands.passes import write_pass
 
     paths = write_pass(scene, args)
     width, height = args.size

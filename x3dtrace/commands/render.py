@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-from .options import add_scene_options, load_scene, render_kwargs
+from x3dtrace.commands.options import add_scene_options, load_scene, render_kwargs
 
 
 def run(args) -> int:
-    from ..output import save_png
+    from x3dtrace.output.image import save_png
 
     scene = load_scene(args)
     if args.pass_kind != "color":
-        from ..passes import write_pass
+        from x3dtrace.commands.passes import write_pass
         for path in write_pass(scene, args):
             print(path)
         return 0

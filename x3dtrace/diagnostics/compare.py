@@ -1,0 +1,94 @@
+"""Compare a render of a scene with a reference image of the same view.
+
+Pixels are split by what x3dtrace's ray hit: meshes and Box faces (where two
+correct renderers agree to a level or two), Sphere/Cone/Cylinder (whose
+tessellations differ between renderers, reported apart), and only pixels that
+both images cover count (the reference's coverage is read as "differs from
+the background").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, UnidentifiedImageError
+
+from x3dtrace.diagnostics import metrics
+from x3dtrace.geometry.tessellate import CURVED
+from x3dtrace.model.errors import FileLoc, X3DError
+from x3dtrace.output.image import atomic_write, load_png, to_8bit
+from x3dtrace.render import background_image
+from x3dtrace.scene import Scene
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneComparison:
+    flat: metrics.ImageErrors       # meshes and Box faces covered by both
+    curved: metrics.ImageErrors     # Sphere, Cone, Cylinder covered by both
+    whole: metrics.ImageErrors      # every pixel
+    coverage_mismatch: float        # fraction of pixels covered by exactly one image
+    #: (h, w, 3) uint8: the render the figures come from (for a heat map), or None
+    rendered: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
+
+
+def compare_scene(scene: Scene, reference_path, time: float = 0.0, tolerance: int = 2,
+                  **options) -> SceneComparison:
+    ref = load_png(reference_path)
+    h, w = ref.shape[:2]
+    result = scene.render_result(w, h, spp=1, time=time, **options)
+    ours = to_8bit(result.color)
+    background = to_8bit(background_image(result.frame, w, h))
+    ref_covered = metrics.covered(ref, background)
+    our_covered = result.tri >= 0
+    both = ref_covered & our_covered
+    shape_of = np.full(h * w, -1, np.int64)
+    hit = result.tri.ravel() >= 0
+    shape_of[hit] = result.frame.mesh.tri_shape[result.tri.ravel()[hit]]
+    curved_shape = np.array([inst.geometry.type_name in CURVED for inst in result.frame.shapes]
+                            + [False], bool)
+    is_curved = curved_shape[shape_of].reshape(h, w) & our_covered
+    return SceneComparison(
+        metrics.image_errors(ours, ref, both & ~is_curved, tolerance),
+        metrics.image_errors(ours, ref, both & is_curved, tolerance),
+        metrics.image_errors(ours, ref, None, tolerance),
+        float(np.mean(ref_covered ^ our_covered)), ours)
+
+
+# -- image files ----------------------------------------------------------------------------
+
+
+def load_image(path) -> np.ndarray:
+    """(h, w, 3) uint8 of an image file; a missing or unreadable file is an X3DError."""
+    path = Path(path)
+    if not path.is_file():
+        raise X3DError("no such image file", FileLoc(str(path)))
+    try:
+        return load_png(path)
+    except (UnidentifiedImageError, OSError) as exc:
+        raise X3DError(f"cannot read the image ({exc.__class__.__name__}: {exc})",
+                       FileLoc(str(path))) from None
+
+
+def compare_images(a: np.ndarray, b: np.ndarray, tolerance: int = 2,
+                   names=("A", "B")) -> metrics.ImageErrors:
+    """:func:`metrics.image_errors` over every pixel of two (h, w, 3) uint8 images;
+    different sizes are an X3DError naming both sizes."""
+    if a.shape != b.shape:
+        raise X3DError(f"image sizes differ: {names[0]} is {a.shape[1]}x{a.shape[0]}, "
+                       f"{names[1]} is {b.shape[1]}x{b.shape[0]}")
+    return metrics.image_errors(a, b, None, tolerance)
+
+
+def compare_png_files(a_path, b_path, tolerance: int = 2) -> metrics.ImageErrors:
+    """Compare two image files pixel by pixel (8-bit levels, every pixel)."""
+    return compare_images(load_image(a_path), load_image(b_path), tolerance,
+                          names=(str(a_path), str(b_path)))
+
+
+def write_heatmap(a: np.ndarray, b: np.ndarray, path, scale: float = 8.0) -> None:
+    """Write :func:`metrics.diff_heatmap` of two (h, w, 3) uint8 images as a PNG
+    (atomically: a temporary name, then renamed)."""
+    heat = metrics.diff_heatmap(a, b, scale)
+    atomic_write(path, lambda tmp: Image.fromarray(heat, "RGB").save(tmp, format="PNG"))

@@ -1,0 +1,708 @@
+"""Flatten a scene at one instant into world-space arrays: a :class:`FrameScene`.
+
+Input: the loaded :class:`~x3dtrace.model.nodes.SceneGraph` and the instant's
+:class:`~x3dtrace.animation.values.FieldValues`.  Output: every visible shape's
+triangles in world space (one concatenated mesh), per-shape materials, the
+lights with their scopes, the bound camera and background.  Transforms apply
+here and only here: points by the model matrix, normals by the normal matrix
+(:func:`x3dtrace.model.transforms.normal_matrix`), winding flipped where det < 0.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+
+from x3dtrace.animation.values import FieldValues
+from x3dtrace.frame.appearance import _appearance, _texgen, _texture_transform, _TextureTable
+from x3dtrace.frame.camera import Camera, validate_fov
+from x3dtrace.frame.types import (
+    PANORAMA_FACES,
+    SLOTS,
+    Background,
+    FlattenOptions,
+    Fog,
+    FrameScene,
+    Light,
+    Materials,
+    ShapeInstance,
+    WorldMesh,
+)
+from x3dtrace.geometry import tessellate as tess
+from x3dtrace.geometry.mesh import LocalMesh
+from x3dtrace.model import transforms as tf
+from x3dtrace.model.errors import X3DError, warn
+from x3dtrace.model.nodes import Node, SceneGraph
+
+# -- the flattened frame --------------------------------------------------------------
+
+
+# -- traversal -----------------------------------------------------------------------------
+@dataclasses.dataclass
+class _Collect:
+    values: FieldValues
+    shapes: list = dataclasses.field(default_factory=list)
+    lights: list = dataclasses.field(default_factory=list)
+    viewpoints: list = dataclasses.field(default_factory=list)
+    navigation: list = dataclasses.field(default_factory=list)
+    backgrounds: list = dataclasses.field(default_factory=list)
+    fogs: list = dataclasses.field(default_factory=list)
+    warned: set = dataclasses.field(default_factory=set)
+    viewer: Camera | None = None     # for LOD and Billboard; None in the first pass
+    view_dependent: bool = False     # the scene has LOD or Billboard nodes
+    clip_planes: list = dataclasses.field(default_factory=list)   # (4,) world planes
+    local_fogs: list = dataclasses.field(default_factory=list)    # Fog | None
+
+
+def _light(node: Node, values: FieldValues, world: np.ndarray) -> Light:
+    get = lambda f: values.get(node, f)  # noqa: E731
+    kind = {"DirectionalLight": "directional", "PointLight": "point",
+            "SpotLight": "spot"}[node.type_name]
+    m3 = world[:3, :3]
+    direction = np.zeros(3)
+    if kind != "point":
+        direction = tf.unitize(tf.apply_vectors(m3, np.asarray(get("direction"), float)),
+                               np.array([0.0, 0.0, -1.0]))
+    location = np.zeros(3)
+    attenuation = np.array([1.0, 0.0, 0.0])
+    radius, beam, cutoff = math.inf, 0.0, 0.0
+    if kind != "directional":
+        location = tf.apply_points(world, np.asarray(get("location"), float)[None])[0]
+        attenuation = np.maximum(np.asarray(get("attenuation"), float), 0.0)
+        radius = float(get("radius"))
+        if radius < 0:
+            raise X3DError(f"radius must be ≥ 0, got {radius:g}", node.loc, node.label(), "radius")
+    if kind == "spot":
+        cutoff = float(get("cutOffAngle"))
+        beam = min(float(get("beamWidth")), cutoff)     # beamWidth > cutOffAngle → cutOffAngle
+    try:
+        light_from_world = np.linalg.inv(world)
+    except np.linalg.LinAlgError:
+        light_from_world = np.linalg.pinv(world)
+    intensity = float(get("intensity"))
+    if intensity < 0:
+        raise X3DError(f"intensity must be ≥ 0, got {intensity:g}", node.loc, node.label(),
+                       "intensity")
+    return Light(kind, np.asarray(get("color"), float), intensity,
+                 float(np.clip(get("ambientIntensity"), 0.0, 1.0)), location, direction,
+                 attenuation, radius, beam, cutoff, light_from_world, bool(get("shadows")),
+                 node.label(), float(np.clip(get("shadowIntensity"), 0.0, 1.0)))
+
+
+#: Grouping nodes with Transform's fields (translation, rotation, scale, scaleOrientation,
+#: center) and matrix.
+_TRANSFORMS = {"Transform", "HAnimHumanoid", "HAnimJoint", "HAnimSite"}
+
+
+def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[str, ...],
+           c: _Collect, in_inline: bool, clips: tuple[int, ...] = (), fog: int = -1):
+    name = node.type_name
+    get = lambda f: c.values.get(node, f)  # noqa: E731
+    roles = node.type.roles
+    if "visible" in node.values and not get("visible"):
+        return
+    if "shape" in roles:
+        geometry = get("geometry")
+        if geometry is not None:
+            c.shapes.append(ShapeInstance(node, geometry, world, path + (node.label(),), scoped,
+                                          clip_planes=clips, local_fog=fog))
+        return
+    if "viewpoint" in roles and not in_inline:
+        c.viewpoints.append((node, world))
+        return
+    if "navigation" in roles and not in_inline:
+        c.navigation.append(node)
+        return
+    if "background" in roles and not in_inline:
+        c.backgrounds.append((node, world))
+        return
+    if "fog" in roles and not in_inline:
+        c.fogs.append((node, world))
+        return
+    if "grouping" not in roles:
+        return
+    if name in _TRANSFORMS:
+        world = world @ tf.transform_matrix(get("translation"), get("rotation"), get("scale"),
+                                            get("scaleOrientation"), get("center"))
+    elif name == "Billboard":
+        c.view_dependent = True
+        if c.viewer is not None:
+            world = world @ tf.linear(_billboard_rotation(world, get("axisOfRotation"),
+                                                          c.viewer))
+    # A humanoid draws its skeleton and its skin; joints, segments and sites are
+    # lists of nodes inside the skeleton (USE), not drawn again.
+    children = get("skeleton") + get("skin") if name == "HAnimHumanoid" else get("children")
+    if name == "Switch":
+        choice = get("whichChoice")
+        children = (children[choice],) if 0 <= choice < len(children) else ()
+    elif name == "LOD":
+        c.view_dependent = True
+        children = _lod_level(node, children, world, c)
+    # Lights of this group: global ones light everything, others this group only.
+    local = list(scoped)
+    for child in children:
+        if "light" in child.type.roles and c.values.get(child, "on"):
+            c.lights.append((_light(child, c.values, world), bool(c.values.get(child, "global"))))
+            if not c.lights[-1][1]:
+                local.append(len(c.lights) - 1)
+    local = tuple(local)
+    clips = clips + _clip_planes(children, world, c)
+    fog = _local_fog(children, world, c, fog)
+    path = path + (node.label(),)
+    inline = in_inline or "inline" in roles
+    for child in children:
+        _visit(child, world, local, path, c, inline, clips, fog)
+
+
+def _local_fog(children, world: np.ndarray, c: _Collect, outer: int) -> int:
+    """The LocalFog for this group's geometry (ISO/IEC 19775-1 24.4.3): the first
+    enabled one among ``children``, else the enclosing group's (``outer``)."""
+    for child in children:
+        if child.type_name == "LocalFog" and c.values.get(child, "enabled"):
+            c.local_fogs.append(_fog_of(child, world, c.values))
+            return len(c.local_fogs) - 1
+    return outer
+
+
+def _clip_planes(children, world: np.ndarray, c: _Collect) -> tuple[int, ...]:
+    """Register the enabled ClipPlanes among ``children`` (they clip their group's
+    geometry, ISO/IEC 19775-1 11.4.1); their indices into ``c.clip_planes``.
+
+    A plane (a, b, c, d) keeps local points with a·x + b·y + c·z + d ≥ 0; in world
+    space it is plane · world⁻¹, scaled to a unit normal.
+    """
+    found = []
+    for child in children:
+        if child.type_name != "ClipPlane" or not c.values.get(child, "enabled"):
+            continue
+        plane = np.asarray(c.values.get(child, "plane"), float)
+        try:
+            world_plane = plane @ np.linalg.inv(world)
+        except np.linalg.LinAlgError:
+            continue                                  # a collapsed group: nothing to clip
+        norm = np.linalg.norm(world_plane[:3])
+        if norm == 0 or not np.isfinite(norm):
+            warn("a plane with a zero normal clips nothing; ignored", child.loc,
+                 child.label(), "plane")
+            continue
+        c.clip_planes.append(world_plane / norm)
+        found.append(len(c.clip_planes) - 1)
+    return tuple(found)
+
+
+def _lod_level(node: Node, children, world, c: _Collect):
+    """The one child an LOD shows: level i where range[i−1] ≤ d < range[i], d the
+    viewer's distance to ``center`` (X3D 23.4.2); the first level before the
+    viewer is known or when range is empty."""
+    if not children:
+        return ()
+    ranges = np.asarray(c.values.get(node, "range"), float)
+    if c.viewer is None or len(ranges) == 0:
+        return children[:1]
+    center = tf.apply_points(world, np.asarray(c.values.get(node, "center"), float)[None])[0]
+    d = float(np.linalg.norm(c.viewer.position - center))
+    level = int(np.searchsorted(ranges, d, side="right"))
+    return (children[min(level, len(children) - 1)],)
+
+
+def _billboard_rotation(world, axis, viewer: Camera) -> np.ndarray:
+    """(3, 3) rotation turning a Billboard's local +Z toward the viewer (X3D 10.4.1).
+
+    About ``axis`` when it is non-zero; with axis (0, 0, 0) the children are
+    screen-aligned (+Z to the viewer, +Y along the viewer's up).
+    """
+    try:
+        local_from_world = np.linalg.inv(world)
+    except np.linalg.LinAlgError:
+        return np.eye(3)
+    to_viewer = tf.apply_points(local_from_world, viewer.position[None])[0]
+    axis = np.asarray(axis, float)
+    if np.linalg.norm(axis) == 0:
+        z = tf.unitize(to_viewer, np.array([0.0, 0.0, 1.0]))
+        up = tf.apply_vectors(local_from_world[:3, :3], viewer.basis[:, 1])
+        x = np.cross(up, z)
+        if np.linalg.norm(x) < 1e-12:
+            return np.eye(3)
+        x /= np.linalg.norm(x)
+        return np.stack([x, np.cross(z, x), z], axis=1)
+    a = axis / np.linalg.norm(axis)
+    v = to_viewer - (to_viewer @ a) * a              # viewer direction in the axis' plane
+    z = np.array([0.0, 0.0, 1.0]) - a[2] * a         # +Z in the same plane
+    if np.linalg.norm(v) < 1e-12 or np.linalg.norm(z) < 1e-12:
+        return np.eye(3)                             # viewer on the axis: undefined
+    v, z = v / np.linalg.norm(v), z / np.linalg.norm(z)
+    angle = np.arctan2(np.cross(z, v) @ a, z @ v)
+    return tf.rotation_matrix((*a, angle))
+
+
+def _root_group(graph: SceneGraph, c: _Collect):
+    """The Scene behaves as a group: its lights scope over all its roots."""
+    local = []
+    for node in graph.roots:
+        if "light" in node.type.roles and c.values.get(node, "on"):
+            c.lights.append((_light(node, c.values, tf.IDENTITY), bool(c.values.get(node, "global"))))
+            if not c.lights[-1][1]:
+                local.append(len(c.lights) - 1)
+    clips = _clip_planes(graph.roots, tf.IDENTITY, c)
+    fog = _local_fog(graph.roots, tf.IDENTITY, c, -1)
+    for node in graph.roots:
+        _visit(node, tf.IDENTITY, tuple(local), (), c, False, clips, fog)
+
+
+# -- camera, background ------------------------------------------------------------------
+def _camera(c: _Collect, options: FlattenOptions, graph: SceneGraph) -> tuple[Camera, bool]:
+    vp, world = None, tf.IDENTITY
+    if options.viewpoint is not None:
+        for node, w in c.viewpoints:
+            if options.viewpoint in (node.def_name, c.values.get(node, "description")):
+                vp, world = node, w
+                break
+        else:
+            names = [n.def_name or c.values.get(n, "description") for n, _ in c.viewpoints]
+            raise X3DError(f"no viewpoint named {options.viewpoint!r} (have: "
+                           f"{', '.join(repr(n) for n in names if n) or 'none'})", None, graph.path)
+    elif c.viewpoints:
+        vp, world = c.viewpoints[0]
+    nav = c.navigation[0] if c.navigation else None
+    headlight = True if nav is None else bool(c.values.get(nav, "headlight"))
+    near, far = 0.125, math.inf
+    if nav is not None:
+        avatar = c.values.get(nav, "avatarSize")
+        if len(avatar) and avatar[0] > 0:
+            near = float(avatar[0]) / 2
+        limit = float(c.values.get(nav, "visibilityLimit"))
+        if limit > 0:
+            far = limit
+    position, orientation, fov, ortho = np.array([0.0, 0.0, 10.0]), (0, 0, 1, 0), math.pi / 4, None
+    if vp is not None:
+        get = lambda f: c.values.get(vp, f)  # noqa: E731
+        position = np.asarray(get("position"), float)
+        orientation = get("orientation")
+        if vp.type_name == "OrthoViewpoint":
+            ortho = np.asarray(get("fieldOfView"), float)
+            if len(ortho) != 4 or ortho[2] <= ortho[0] or ortho[3] <= ortho[1]:
+                raise X3DError("fieldOfView must be minX minY maxX maxY with max > min", vp.loc,
+                               vp.label(), "fieldOfView")
+        else:
+            fov = validate_fov(float(get("fieldOfView")), vp.loc, vp.label())
+        if get("nearDistance") > 0:
+            near = float(get("nearDistance"))
+        if get("farDistance") > 0:
+            far = float(get("farDistance"))
+    world_from_view = world @ tf.translation_matrix(position) @ tf.linear(
+        tf.rotation_matrix(orientation))
+    basis = world_from_view[:3, :3]
+    norms = np.linalg.norm(basis, axis=0)
+    if np.any(norms == 0) or not np.all(np.isfinite(basis)):
+        raise X3DError("the viewpoint's transform is singular", vp.loc if vp else None,
+                       vp.label() if vp else None)
+    basis = basis / norms
+    eye = world_from_view[:3, 3].copy()
+    # avatarSize, visibilityLimit and near/farDistance are in the viewpoint's
+    # coordinate system (X3D 23.4.4): scale them by its transformation.
+    scale = float(np.cbrt(abs(np.prod(norms))))
+    near, far = near * scale, far * scale
+    if ortho is not None:
+        ortho = ortho * scale
+    camera = Camera(eye, basis, fov, ortho, near, far)
+    return (camera.straightened() if options.straighten_horizon else camera), headlight
+
+
+def _background(c: _Collect, table: _TextureTable, camera: Camera, size) -> Background:
+    if not c.backgrounds:
+        zero = np.zeros(0)
+        return Background(zero, np.zeros((1, 3)), zero, np.zeros((0, 3)), np.eye(3))
+    node, world = c.backgrounds[0]
+    faces = _panorama(node, c.values, table)
+    pixel_angle = 0.0 if camera.ortho is not None else \
+        2.0 * camera.half_extents(*size)[1] / size[1]
+    get = lambda f: np.asarray(c.values.get(node, f), float)  # noqa: E731
+    sky_color, sky_angle = get("skyColor").reshape(-1, 3), get("skyAngle")
+    ground_color, ground_angle = get("groundColor").reshape(-1, 3), get("groundAngle")
+    if len(sky_color) == 0:
+        sky_color = np.zeros((1, 3))
+    for colors, angles, what in ((sky_color, sky_angle, "sky"),
+                                 (ground_color, ground_angle, "ground")):
+        if len(colors) and len(colors) != len(angles) + 1:
+            raise X3DError(f"{what}Color needs one more value than {what}Angle "
+                           f"({len(colors)} colours, {len(angles)} angles)", node.loc,
+                           node.label(), f"{what}Color")
+        if np.any(np.diff(angles) < 0):
+            raise X3DError(f"{what}Angle must increase", node.loc, node.label(), f"{what}Angle")
+    rotation = world[:3, :3] / np.maximum(np.linalg.norm(world[:3, :3], axis=0), 1e-300)
+    return Background(sky_angle, sky_color, ground_angle, ground_color, rotation, faces,
+                      pixel_angle)
+
+
+def _panorama(node: Node, values: FieldValues, table: _TextureTable) -> tuple:
+    """The six panorama textures of a Background (``frontUrl``…) or TextureBackground
+    (``frontTexture``…) in :data:`PANORAMA_FACES` order; () when it has none."""
+    if node.type_name == "TextureBackground":
+        faces = tuple(None if values.get(node, f"{face}Texture") is None
+                      else table.texture(values.get(node, f"{face}Texture"))
+                      for face in PANORAMA_FACES)
+    else:
+        faces = tuple(table.image(values.get(node, f"{face}Url"), node, False, False,
+                                  f"{face}Url") if values.get(node, f"{face}Url") else None
+                      for face in PANORAMA_FACES)
+    return faces if any(face is not None for face in faces) else ()
+
+
+def _fog(c: _Collect) -> Fog | None:
+    """The bound Fog (the first in the main file), or None."""
+    if not c.fogs:
+        return None
+    node, world = c.fogs[0]
+    return _fog_of(node, world, c.values)
+
+
+def _fog_of(node: Node, world: np.ndarray, values: FieldValues) -> Fog | None:
+    """A Fog or LocalFog node as :class:`Fog` (None: visibilityRange 0, no fog)."""
+    get = lambda f: values.get(node, f)  # noqa: E731
+    visibility = float(get("visibilityRange"))
+    if visibility < 0:
+        raise X3DError(f"must be ≥ 0, got {visibility:g}", node.loc, node.label(),
+                       "visibilityRange")
+    if visibility == 0:
+        return None                          # 0 disables fog
+    kind = str(get("fogType")).upper()
+    if kind not in ("LINEAR", "EXPONENTIAL"):
+        warn(f"unknown fogType {kind!r}; LINEAR used", node.loc, node.label(), "fogType")
+    try:
+        fog_from_world = np.linalg.inv(world)
+    except np.linalg.LinAlgError:
+        fog_from_world = np.linalg.pinv(world)
+    return Fog(np.asarray(get("color"), float), kind == "EXPONENTIAL", visibility, fog_from_world)
+
+
+# -- geometry --------------------------------------------------------------------------------
+class TessellationCache:
+    """Local meshes keyed by (geometry node, segments, identity of its field values).
+
+    Field values are immutable arrays, and an animated value is a new object,
+    so the key changes exactly when the geometry does.  The cache holds the
+    values it was keyed by, so an ``id`` is never reused while cached.
+    """
+
+    #: Versions kept per (node, segments): an animated mesh makes a new one every
+    #: frame, and only the current and previous are likely to be asked for again.
+    VERSIONS = 2
+
+    def __init__(self, max_entries: int = 4096):
+        self._entries: dict = {}
+        self._max = max_entries
+        self._versions: dict = {}        # (serial, segments) → keys, oldest first
+        self._last_world = None          # (key, local meshes kept alive, WorldMesh)
+        self.last_accel = None           # (WorldMesh, camera position, Accelerator): render.py
+
+    def world_mesh(self, instances, local_meshes, uv_matrices, build) -> "WorldMesh":
+        """The frame's concatenated world mesh, reused as the same object when no
+        shape moved or changed since the previous frame (so its Embree scene can
+        be reused too); ``build()`` makes a new one otherwise."""
+        key = tuple((id(mesh), inst.world_from_local.tobytes(),
+                     b"" if uv is None else uv.tobytes())
+                    for inst, mesh, uv in zip(instances, local_meshes, uv_matrices))
+        if self._last_world is not None and self._last_world[0] == key:
+            return self._last_world[2]
+        world = build()
+        self._last_world = (key, list(local_meshes), world)
+        return world
+
+    def get(self, node: Node, values: FieldValues, segments: int) -> LocalMesh | None:
+        deps = _geometry_values(node, values)
+        key = (node.serial, segments, tuple(id(v) for v in deps))
+        hit = self._entries.get(key)
+        if hit is not None:
+            return hit[0]
+        mesh = tess.tessellate(node, values, segments)
+        if len(self._entries) >= self._max:
+            self._entries.clear()
+            self._versions.clear()
+        versions = self._versions.setdefault((node.serial, segments), [])
+        while len(versions) >= self.VERSIONS:
+            self._entries.pop(versions.pop(0), None)
+        versions.append(key)
+        self._entries[key] = (mesh, deps)
+        return mesh
+
+
+def _geometry_values(node: Node, values: FieldValues, depth: int = 2) -> tuple:
+    """Every field value the tessellation of ``node`` reads: its own, its child nodes'
+    and theirs (a MultiTextureCoordinate's TextureCoordinate)."""
+    out = []
+    for name in node.values:
+        value = values.get(node, name)
+        out.append(value)
+        if depth == 0:
+            continue
+        children = (value,) if isinstance(value, Node) else (
+            value if isinstance(value, tuple) and value and isinstance(value[0], Node) else ())
+        for child in children:
+            out.extend(_geometry_values(child, values, depth - 1))
+    return tuple(out)
+
+
+def _segments(inst: ShapeInstance, values: FieldValues, camera: Camera, size, options) -> int:
+    if options.tessellation is not None:
+        if not tess.MIN_SEGMENTS // 2 <= options.tessellation <= tess.MAX_SEGMENTS:
+            raise X3DError(f"tessellation {options.tessellation} is out of range "
+                           f"({tess.MIN_SEGMENTS // 2} to {tess.MAX_SEGMENTS} segments)")
+        return int(options.tessellation)
+    radius = tess.curved_radius(inst.geometry, values)
+    m3 = inst.world_from_local[:3, :3]
+    singular = np.linalg.svd(m3, compute_uv=False)
+    radius_world = radius * float(singular[0])
+    anisotropy = float(singular[0] / singular[2]) if singular[2] > 0 else 8.0
+    center = inst.world_from_local[:3, 3]
+    if camera.ortho is not None:
+        radius_px = radius_world * camera.pixels_per_unit(*size, 1.0)
+    else:
+        dist = float(np.linalg.norm(center - camera.position))
+        if dist <= radius_world * 1.0001:
+            return tess.MAX_SEGMENTS
+        angular = math.asin(min(1.0, radius_world / dist))
+        hx, hy = camera.half_extents(*size)
+        focal_px = (size[1] / 2) / hy
+        # Off the view axis a sphere projects larger (radially): half the span of
+        # tan between its two tangent directions, at the angle ``off`` from the axis.
+        off = math.acos(min(1.0, max(-1.0, float((center - camera.position) @ camera.forward)
+                                     / dist)))
+        radius_px = focal_px * (math.tan(min(off + angular, 1.5))
+                                - math.tan(min(off - angular, 1.5))) / 2
+    return tess.segments_for_radius(radius_px, options.tolerance_px, anisotropy)
+
+
+def _world_lines(inst: ShapeInstance, values: FieldValues, camera: Camera):
+    """(segments, segment colours, points, point colours, segment widths, point sizes)
+    of a line shape, in world space (widths and sizes in pixels)."""
+    from x3dtrace.geometry.lines import line_mesh
+    from x3dtrace.model.errors import GeometryError
+
+    geometry = inst.geometry
+    try:
+        lm = line_mesh(geometry, values)
+    except GeometryError as exc:
+        raise X3DError(exc.reason, geometry.loc, geometry.label(), exc.field) from None
+    if lm is None:
+        return None
+    # Unlit: Color per vertex, else the Material's emissiveColor, else white (X3D 11.4).
+    appearance = values.get(inst.shape, "appearance")
+    material = values.get(appearance, "material") if appearance is not None else None
+    base = np.ones(3)
+    if material is not None and "emissiveColor" in material.values:
+        base = np.asarray(values.get(material, "emissiveColor"), float)
+    m4 = inst.world_from_local
+    segments = tf.apply_points(m4, lm.segments.reshape(-1, 3)).reshape(-1, 2, 3)
+    seg_colors = (lm.segment_colors[..., :3] if lm.segment_colors is not None
+                  else np.broadcast_to(base, segments.shape))
+    points = tf.apply_points(m4, lm.points)
+    point_colors = (lm.point_colors[:, :3] if lm.point_colors is not None
+                    else np.broadcast_to(base, points.shape))
+    widths = np.full(len(segments), _line_width(appearance, values))
+    sizes = _point_sizes(appearance, values, points, camera)
+    return segments, seg_colors, points, point_colors, widths, sizes
+
+
+def _line_width(appearance: Node | None, values: FieldValues) -> float:
+    """Line width in pixels: LineProperties.linewidthScaleFactor × 1 pixel (0: 1 pixel,
+    the thinnest line), when applied (ISO/IEC 19775-1 12.4.3)."""
+    props = values.get(appearance, "lineProperties") if appearance is not None else None
+    if props is None or not values.get(props, "applied"):
+        return 1.0
+    if int(values.get(props, "linetype")) != 1:
+        warn("line types other than 1 (solid) are drawn solid", props.loc, props.label(),
+             "linetype")
+    return max(1.0, float(values.get(props, "linewidthScaleFactor")))
+
+
+def _point_sizes(appearance: Node | None, values: FieldValues, points: np.ndarray,
+                 camera: Camera) -> np.ndarray:
+    """(m,) point sizes in pixels (ISO/IEC 19775-1 12.4.4): 1 × pointSizeScaleFactor
+    divided by the attenuation a + b·r + c·r² (r the distance from the viewer, the
+    divisor at least 1), clamped to [pointSizeMinValue, pointSizeMaxValue]."""
+    props = values.get(appearance, "pointProperties") if appearance is not None else None
+    if props is None or len(points) == 0:
+        return np.ones(len(points))
+    given = list(np.asarray(values.get(props, "attenuation"), float))
+    a, b, c = (given + [0.0, 0.0, 0.0])[:3] if given else (1.0, 0.0, 0.0)
+    r = np.linalg.norm(points - camera.position, axis=1)
+    size = float(values.get(props, "pointSizeScaleFactor")) / np.maximum(a + b * r + c * r * r,
+                                                                          1.0)
+    low = max(float(values.get(props, "pointSizeMinValue")), 1.0)
+    high = max(float(values.get(props, "pointSizeMaxValue")), low)
+    return np.clip(size, low, high)
+
+
+def _join_lines(parts):
+    from x3dtrace.frame.types import WorldLines
+
+    parts = [p for p in parts if p is not None]
+    if not parts:
+        return WorldLines.empty()
+    return WorldLines(*(np.concatenate([np.asarray(p[k], float) for p in parts])
+                        for k in range(6)))
+
+
+def _flat(mesh: LocalMesh) -> LocalMesh:
+    """The same mesh with each corner normal replaced by its face's normal."""
+    p = mesh.positions[mesh.triangles]
+    face = tf.unitize(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
+    normals = np.repeat(face[:, None, :], 3, axis=1)
+    return dataclasses.replace(mesh, normals=normals)
+
+
+def _world_mesh(instances, local_meshes, n_shapes, uv_matrices) -> WorldMesh:
+    positions, triangles, normals, colors, texcoords, tri_shape = [], [], [], [], [], []
+    any_color = any(m.colors is not None for m in local_meshes)
+    any_uv = any(m.texcoords is not None for m in local_meshes)
+    offset = 0
+    for index, (inst, mesh) in enumerate(zip(instances, local_meshes)):
+        if mesh.n_triangles == 0:
+            continue
+        m4 = inst.world_from_local
+        m3 = m4[:3, :3]
+        tri = mesh.triangles
+        identity = np.array_equal(m4, tf.IDENTITY)      # common for big meshes: no copies
+        corner_n = (mesh.normals if identity else
+                    tf.unitize(tf.apply_vectors(tf.normal_matrix(m3), mesh.normals)))
+        corner_c, corner_uv = mesh.colors, mesh.texcoords
+        if corner_uv is not None and uv_matrices[index] is not None:
+            m = uv_matrices[index]
+            corner_uv = corner_uv @ m[:2, :2].T + m[:2, 2]
+        if np.linalg.det(m3) < 0:
+            # A mirroring transform reverses the winding; restore ccw = front.
+            order = [0, 2, 1]
+            tri = tri[:, order]
+            corner_n = corner_n[:, order]
+            corner_c = corner_c[:, order] if corner_c is not None else None
+            corner_uv = corner_uv[:, order] if corner_uv is not None else None
+        positions.append(mesh.positions if identity else tf.apply_points(m4, mesh.positions))
+        triangles.append(tri + offset)
+        normals.append(corner_n)
+        if any_color:
+            colors.append(corner_c if corner_c is not None else np.zeros((len(tri), 3, 4)))
+        if any_uv:
+            texcoords.append(corner_uv if corner_uv is not None else np.zeros((len(tri), 3, 2)))
+        tri_shape.append(np.full(len(tri), index, np.int64))
+        offset += len(mesh.positions)
+    if not triangles:
+        return WorldMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3, 3)),
+                         None, None, np.zeros(0, np.int64))
+    return WorldMesh(np.concatenate(positions), np.concatenate(triangles),
+                     np.concatenate(normals), np.concatenate(colors) if any_color else None,
+                     np.concatenate(texcoords) if any_uv else None, np.concatenate(tri_shape))
+
+
+def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
+            options: FlattenOptions = FlattenOptions(),
+            cache: TessellationCache | None = None, texture_cache=None) -> FrameScene:
+    """The world-space :class:`FrameScene` of ``graph`` at ``values.time``.
+
+    size : (width, height) of the image, used to choose tessellation.
+    cache, texture_cache : reused across frames (see :class:`TessellationCache`).
+    """
+    from x3dtrace.textures.texture import TextureCache
+
+    cache = cache if cache is not None else TessellationCache()
+    roots = options.resource_roots or (str(Path(graph.path).resolve().parent),)
+    table = _TextureTable(texture_cache if texture_cache is not None else TextureCache(),
+                          roots, values)
+    c = _Collect(values)
+    _root_group(graph, c)
+    camera, headlight = _camera(c, options, graph)
+    if c.view_dependent:
+        # LOD and Billboard depend on where the viewer is: traverse again knowing it.
+        c = _Collect(values, viewer=camera)
+        _root_group(graph, c)
+    lights = [light for light, _ in c.lights]
+    if options.shadows == "all":
+        lights = [dataclasses.replace(light, shadows=True) for light in lights]
+    elif options.shadows == "none":
+        lights = [dataclasses.replace(light, shadows=False) for light in lights]
+    is_global = [g for _, g in c.lights]
+    if headlight:
+        # X3D-NOTES 1.4: a global DirectionalLight along the view direction (no shadows).
+        lights.append(Light("directional", np.ones(3), 1.0, 0.0, np.zeros(3), camera.forward,
+                            np.array([1.0, 0.0, 0.0]), math.inf, 0.0, 0.0, np.eye(4), False,
+                            "headlight"))
+        is_global.append(True)
+
+    instances, local_meshes, rows, uv_matrices = [], [], [], []
+    line_parts = []
+    total = 0
+    for inst in c.shapes:
+        geometry = inst.geometry
+        if "lines" in geometry.type.roles:
+            line_parts.append(_world_lines(inst, values, camera))
+            continue
+        if "geometry" not in geometry.type.roles:
+            key = ("geometry", geometry.type_name)
+            if key not in c.warned:
+                c.warned.add(key)
+                warn(f"{geometry.type_name} is not a geometry node; shape skipped", geometry.loc,
+                     geometry.label())
+            continue
+        segments = _segments(inst, values, camera, size, options) \
+            if geometry.type_name in tess.CURVED else 0
+        mesh = cache.get(geometry, values, segments)
+        if mesh is None:
+            continue
+        total += mesh.n_triangles
+        if total > options.max_triangles:
+            raise X3DError(f"the scene has more than {options.max_triangles} triangles "
+                           "(limit max_triangles)", geometry.loc, geometry.label())
+        instances.append(dataclasses.replace(inst, segments=segments,
+                                             n_triangles=mesh.n_triangles))
+        local_meshes.append(mesh)
+        row = _appearance(inst.shape, values, table)
+        color_node = values.get(geometry, "color") if "color" in geometry.values else None
+        rgba = color_node is not None and color_node.type_name == "ColorRGBA"
+        alpha_texture = any(table.textures[t].has_alpha for t in row["texture"][:1] if t >= 0)
+        row.update(texgen=_texgen(geometry, values))
+        row.update(solid=mesh.solid, has_color=mesh.colors is not None, rgba=rgba,
+                   translucent=max(row["transparency"], row["back_transparency"]) > 0
+                   or rgba or alpha_texture,
+                   cast_shadow=bool(values.get(inst.shape, "castShadow")))
+        rows.append(row)
+        uv_matrices.append(_texture_transform(inst.shape, values))
+    n = len(instances)
+
+    def column(name, dtype, width=None):
+        data = np.array([r[name] for r in rows], dtype)
+        return data.reshape((n, width) if width else (n,))
+
+    materials = Materials(
+        column("diffuse", float, 3), column("specular", float, 3), column("emissive", float, 3),
+        column("ambient", float), column("shininess", float), column("transparency", float),
+        column("lit", bool), column("solid", bool), column("has_color", bool),
+        column("texture", np.int64, len(SLOTS)), column("occlusion_strength", float),
+        column("rgba", bool), column("translucent", bool), column("cast_shadow", bool),
+        column("physical", bool), column("metallic", float), column("roughness", float),
+        column("texgen", np.int64), column("has_back", bool), column("back_diffuse", float, 3),
+        column("back_specular", float, 3), column("back_emissive", float, 3),
+        column("back_ambient", float), column("back_shininess", float),
+        column("back_transparency", float))
+    scope = np.zeros((n, len(lights)), bool)
+    scope[:, np.array(is_global, bool)] = True
+    for index, inst in enumerate(instances):
+        scope[index, list(inst.scoped_lights)] = True
+    if options.flat_normals:
+        local_meshes = [_flat(m) for m in local_meshes]
+        world = _world_mesh(instances, local_meshes, n, uv_matrices)
+    else:
+        world = cache.world_mesh(instances, local_meshes, uv_matrices,
+                                 lambda: _world_mesh(instances, local_meshes, n, uv_matrices))
+    background = _background(c, table, camera, size)
+    clip_planes = np.array(c.clip_planes, float).reshape(-1, 4)
+    shape_clip = np.zeros((n, len(clip_planes)), bool)
+    for index, inst in enumerate(instances):
+        shape_clip[index, list(inst.clip_planes)] = True
+    shape_fog = np.array([inst.local_fog for inst in instances], np.int64).reshape(n)
+    return FrameScene(world, materials, tuple(instances), tuple(lights), scope, camera,
+                      background, values.time, tuple(table.textures), _fog(c),
+                      options.texture_mode, _join_lines(line_parts),
+                      options.texture_filter, clip_planes, shape_clip, tuple(c.local_fogs),
+                      shape_fog)

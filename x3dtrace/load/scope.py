@@ -1,0 +1,100 @@
+"""What the XML loader, PROTO expansion and the Script loader share: one file's
+scope (DEF names, ROUTEs, prototypes), element names, version and field rules."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from lxml import etree
+
+from x3dtrace.model.errors import FileLoc, warn
+from x3dtrace.model.nodes import Access, Node
+
+#: Deepest element nesting read, counted across Inline files (libxml2's own default;
+#: it also bounds the loader's and the flattener's recursion).
+MAX_NESTING = 256
+
+
+def _local(tag) -> str:
+    return etree.QName(tag).localname if isinstance(tag, str) else ""
+
+
+def _version(root, path: str) -> tuple[int, int]:
+    text = root.get("version") or "3.3"
+    try:
+        major, minor = (int(x) for x in text.split(".")[:2])
+    except ValueError:
+        warn(f"unknown X3D version {text!r}; reading it as 4.0", FileLoc(path, root.sourceline),
+             "X3D", "version")
+        return (4, 0)
+    return (major, minor)
+
+
+@dataclasses.dataclass
+class _FileScope:
+    """What one file's parse accumulates: its DEF names and ROUTE elements."""
+
+    path: str
+    version: tuple[int, int]
+    defs: dict[str, Node] = dataclasses.field(default_factory=dict)
+    route_elements: list = dataclasses.field(default_factory=list)
+    protos: dict = dataclasses.field(default_factory=dict)   # name → proto.ProtoDecl
+    instance: object = None     # the proto.Instance whose body this scope builds
+    exports: dict = dataclasses.field(default_factory=dict)  # EXPORT AS name → Node
+    dropped: set = dataclasses.field(default_factory=set)    # DEF names of ignored nodes
+
+
+#: Node fields whose nodes have another default containerField than the field's name.
+_FIELD_CONTAINER = {"addChildren": "children", "removeChildren": "children",
+                    "proxy": "children", "backMaterial": "material", "value_nodes": "metadata",
+                    "targetObject": "children",
+                    # H-Anim humanoid lists
+                    "skeleton": "children", "skin": "children", "joints": "children",
+                    "segments": "children", "sites": "children", "viewpoints": "children",
+                    "skinCoord": "coord", "skinBindingCoords": "coord",
+                    "skinNormal": "normal", "skinBindingNormals": "normal"}
+
+
+#: LoadSensor.watchList takes any node with a url (Inline, textures, sounds).
+_WATCHABLE = {"children", "texture", "source"}
+
+
+def _accepts(field_name: str, child_type) -> bool:
+    """Can a node of ``child_type`` fill node field ``field_name``?
+
+    A node type's default containerField names the fields it belongs in (Box →
+    geometry); the exceptions are listed in ``_FIELD_CONTAINER``, X3D 4 texture
+    fields (``diffuseTexture``…) take textures, and ``navigationInfo`` a
+    NavigationInfo.
+    """
+    if field_name == "navigationInfo":
+        return child_type.name == "NavigationInfo"
+    if field_name == "watchList":
+        return child_type.container_field in _WATCHABLE
+    want = _FIELD_CONTAINER.get(field_name) or (
+        "texture" if field_name.endswith("Texture") else field_name)
+    return child_type.container_field == want
+
+
+def event_field(node: Node, name: str, output: bool):
+    """The field an event name addresses (``set_x``/``x_changed`` aliases), or None."""
+    ok = (Access.OUT, Access.INOUT) if output else (Access.IN, Access.INOUT)
+    spec = node.type.field(name)
+    if spec is not None and spec.access in ok:
+        return spec
+    base = name[4:] if (not output and name.startswith("set_")) else \
+        name[:-8] if (output and name.endswith("_changed")) else None
+    if base:
+        spec = node.type.field(base)
+        if spec is not None and spec.access is Access.INOUT:
+            return spec
+    return None
+
+
+def _is_file(path: Path) -> bool:
+    """``path.is_file()``, False for names the OS refuses (too long, …) instead of OSError."""
+    try:
+        return path.is_file()
+    except OSError:
+        return False

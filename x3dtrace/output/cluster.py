@@ -1,0 +1,685 @@
+"""Render animation frames on a dask.distributed cluster (the ``cluster`` extra).
+
+    render_sequence(job, times, output, scheduler="tcp://10.0.0.5:8786")   # a running cluster
+    render_sequence(job, times, output, scheduler="local:2")   # 2 worker processes, loopback
+
+Each frame is one dask task whose key is made of the scene's **content hash**
+(the bytes of the scene file and of every file it reads: Inline files and
+ImageTexture images, found from the loaded graph), the frame index and a
+stable hash of the render options and frame time.  The same inputs give the
+same key wherever the files are, so a task is idempotent: while its result is
+held on the cluster, submitting it again (another client) reuses it, and a
+changed texture or Inline file gives new keys.
+
+How the scene reaches the workers
+---------------------------------
+* **bundle** (default): the client reads those files into a :class:`SceneBundle`
+  ``{relative path: bytes}`` (paths relative to the folder that holds them all)
+  and submits it once, as a task of its own that every frame depends on; the
+  scheduler keeps it, so a worker that dies with the only copy costs a
+  re-send, not the render.  Each worker process writes it once into a private
+  temporary folder with the same layout and loads the scene from there, so
+  Inline and texture URLs resolve as they did on the client and the same
+  path rules apply (the scene's folder, plus ``allow_outside`` folders mapped
+  into the copy).  Needs relative URLs that do not pass through a symbolic
+  link; an absolute URL is refused with a message naming it.
+* **shared path** (``shared_path=True``): workers read the scene from the same
+  absolute path (a shared file system).  Each worker hashes what it read and
+  refuses to render if it differs from the client's files.
+
+Results come back as PNG bytes (frame files; the client writes them atomically)
+or as 8-bit arrays (animation files).  A scene error in a frame is returned, not
+raised, so it is reported once instead of retried; any other exception is
+retried ``retries`` times, and a frame whose worker is lost is run again by the
+scheduler.  The progress follows the futures as they complete.
+"""
+
+from __future__ import annotations
+
+import atexit
+import collections
+import contextlib
+import dataclasses
+import hashlib
+import io
+import json
+import logging
+import os
+import queue
+import shutil
+import signal
+import tempfile
+import threading
+import warnings
+from pathlib import Path, PurePosixPath
+
+import numpy as np
+
+from x3dtrace.model.errors import X3DError, X3DWarning
+from x3dtrace.model.urls import is_under
+
+__all__ = ["ClusterJob", "FrameResult", "SceneBundle", "check_scheduler", "connect",
+           "content_digest", "frame_key", "frame_results", "options_digest", "parse_scheduler",
+           "render_frame", "scene_bundle", "scene_files", "RETRIES"]
+
+#: Retries of a frame whose task raised (not a scene error, which is final).
+RETRIES = 3
+#: RenderOptions that never change a pixel, left out of the options hash.
+NON_PIXEL_OPTIONS = frozenset({"threads"})
+#: Seconds to wait for a remote scheduler before giving up.
+CONNECT_TIMEOUT = 30
+#: Bundles a worker process keeps materialised (least recently used are removed).
+KEEP_BUNDLES = 4
+
+INSTALL_HINT = "--scheduler needs dask.distributed: pip install 'x3dtrace[cluster]'"
+
+
+def _distributed():
+    """The ``distributed`` module, or X3DError with the one-line install hint."""
+    try:
+        import distributed
+    except ImportError:
+        raise X3DError(INSTALL_HINT) from None
+    return distributed
+
+
+# -- what a scene reads --------------------------------------------------------------------
+def _local_part(url: str) -> str | None:
+    """The path part of a local URL (``file:`` stripped), None for network URLs."""
+    low = url.lower()
+    if "://" in url and not low.startswith("file://"):
+        return None
+    return url[7:] if low.startswith("file://") else url[5:] if low.startswith("file:") else url
+
+
+def _references(scene):
+    """(file, url text, node) for every Inline file and ImageTexture image the scene reads.
+
+    URLs are resolved as :func:`x3dtrace.textures.texture.resolve_texture_url` does (the loader
+    applies the same rules to Inline): against the folder of the file holding the node,
+    the first local file under ``scene.resource_roots`` wins.  Warnings are silenced;
+    loading and rendering give them.
+    """
+    from x3dtrace.textures.texture import resolve_texture_url
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", X3DWarning)
+        for node in scene.graph.walk():
+            name = node.type_name
+            if not (name == "ImageTexture" or (name == "Inline" and node["load"])):
+                continue
+            if node.loc.path == "<string>":
+                continue
+            base = Path(node.loc.path).parent
+            for url in node["url"]:
+                try:
+                    target = resolve_texture_url([url], base, scene.resource_roots, node.loc,
+                                                 node.label())
+                except (OSError, RuntimeError, ValueError):      # a symlink loop, a NUL byte
+                    continue
+                if target is not None:
+                    yield target, url, node
+                    break
+
+
+def scene_files(scene) -> list[Path]:
+    """The files a loaded scene reads: its own file first, then every Inline file and
+    texture image it resolves (resolved paths, each once, sorted)."""
+    if scene.graph.path == "<string>":
+        raise X3DError("a scene loaded from a string has no file to send to a cluster; "
+                       "load it from a file")
+    main = Path(scene.graph.path).resolve()
+    others = {Path(n.loc.path) for n in scene.graph.walk() if n.loc.path != "<string>"}
+    others.update(target for target, _, _ in _references(scene))
+    others.discard(main)
+    return [main] + sorted(others)
+
+
+def content_digest(files: dict, scene: str) -> str:
+    """sha256 hex of a scene's content: ``files`` {relative posix path: bytes} and which
+    of them is the scene.  The same bytes in the same layout give the same digest,
+    wherever the folder is."""
+    h = hashlib.sha256(b"x3dtrace-scene-1\0" + scene.encode() + b"\0")
+    for rel in sorted(files):
+        h.update(rel.encode() + b"\0" + hashlib.sha256(files[rel]).hexdigest().encode() + b"\0")
+    return h.hexdigest()
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SceneBundle:
+    """A scene and the files it reads, as bytes (what bundle mode ships to workers).
+
+    root : the client folder holding every file (their deepest common folder)
+    scene : the scene file, relative to root (posix)
+    files : {relative posix path: bytes}
+    allow_outside : the ``allow_outside`` folders relative to root ("" = root itself);
+        folders holding none of the files are dropped
+    digest : :func:`content_digest` of files and scene
+
+    Workers use only ``scene`` and ``files`` (what the digest covers), so bundles
+    of the same content submitted from different folders are interchangeable.
+    """
+
+    root: str
+    scene: str
+    files: dict
+    allow_outside: tuple
+    digest: str
+
+    @property
+    def nbytes(self) -> int:
+        return sum(len(b) for b in self.files.values())
+
+
+def _relative_roots(root: Path, allow_outside) -> tuple:
+    out = []
+    for folder in allow_outside:
+        folder = Path(folder).resolve()
+        if folder == root or is_under(root, folder):
+            rel = ""                                    # the whole copy is allowed
+        elif is_under(folder, root):
+            rel = folder.relative_to(root).as_posix()
+        else:
+            continue                                    # holds none of the files
+        if rel not in out:
+            out.append(rel)
+    return tuple(out)
+
+
+def scene_bundle(scene, allow_outside=(), check_layout: bool = True) -> SceneBundle:
+    """Read the scene's files (:func:`scene_files`) into a :class:`SceneBundle`.
+
+    check_layout : refuse (X3DError) URLs that would not resolve to the same file in a
+        copy of the folder: absolute URLs and URLs through a symbolic link.
+    """
+    paths = scene_files(scene)
+    if check_layout:
+        for target, url, node in _references(scene):
+            local = _local_part(url)
+            written = os.path.normpath(os.path.join(Path(node.loc.path).parent, local))
+            if os.path.isabs(local) or written != str(target):
+                why = "is absolute" if os.path.isabs(local) else \
+                    f"reaches {target} through a symbolic link"
+                raise X3DError(f"{node.loc}: {node.label()}.url: {url!r} {why}, so it cannot "
+                               "be sent to cluster workers as a copy; use a relative URL or "
+                               "--shared-path")
+    root = Path(os.path.commonpath([str(p) for p in paths]))
+    if root == paths[0]:                                # a single file: its folder
+        root = root.parent
+    files = {}
+    for path in paths:
+        try:
+            files[path.relative_to(root).as_posix()] = path.read_bytes()
+        except OSError as exc:
+            raise X3DError(f"cannot read {path}: {exc.strerror}") from None
+    rel_scene = paths[0].relative_to(root).as_posix()
+    return SceneBundle(str(root), rel_scene, files, _relative_roots(root, allow_outside),
+                       content_digest(files, rel_scene))
+
+
+# -- task keys -----------------------------------------------------------------------------
+def options_digest(job, encode: str = "png") -> str:
+    """sha256 hex of what, besides the scene and the time, decides a frame's bytes: size,
+    spp, alpha, render options (less :data:`NON_PIXEL_OPTIONS`), the result's encoding
+    and the x3dtrace version."""
+    from x3dtrace._version import __version__
+
+    payload = {"x3dtrace": __version__, "width": job.width, "height": job.height,
+               "spp": job.spp, "alpha": bool(job.alpha), "encode": encode,
+               "options": {k: v for k, v in job.options.items() if k not in NON_PIXEL_OPTIONS}}
+    text = json.dumps(payload, sort_keys=True, separators=(",", ":"), default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def frame_key(content: str, k: int, t: float, options: str) -> str:
+    """The dask key of frame k at time t: ``x3dtrace-frame-000012-<32 hex>``."""
+    text = f"{content}|{options}|{int(k)}|{float(t)!r}"
+    return f"x3dtrace-frame-{int(k):06d}-{hashlib.sha256(text.encode()).hexdigest()[:32]}"
+
+
+# -- the worker side -----------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class ClusterJob:
+    """What every frame task carries (small and picklable; the bundle travels apart).
+
+    scene : the scene relative to the bundle (bundle mode) or its absolute path (shared)
+    allow_outside : relative to the bundle (bundle mode) or absolute (shared)
+    client_root : the client folder the bundle came from (messages name it, not the copy)
+    encode : "png" (PNG bytes) or "array" ((h, w, 3|4) uint8)
+    """
+
+    digest: str
+    scene: str
+    allow_outside: tuple
+    shared: bool
+    client_root: str
+    width: int
+    height: int
+    spp: int
+    options: dict
+    alpha: bool
+    encode: str
+    version: str
+
+
+@dataclasses.dataclass
+class FrameResult:
+    """A rendered frame as a task returns it: ``data`` is PNG bytes or a uint8 array;
+    ``error`` the one-line scene error (then data is None)."""
+
+    k: int
+    time: float
+    data: object
+    timings: dict
+    warnings: list
+    error: str | None = None
+
+
+class _Sink(threading.local):
+    records: list | None = None
+
+
+_SINK = _Sink()
+_HOOK_LOCK = threading.Lock()
+
+
+def _collect_warnings() -> None:
+    """Route X3DWarnings to the calling thread's sink (:func:`_recording`).
+
+    ``warnings.catch_warnings`` swaps process-wide state, which is unsafe when a worker
+    renders frames in several threads; this hook keeps one list per thread.  Installed
+    once per process (again if something replaced it); other warnings pass through.
+    """
+    with _HOOK_LOCK:
+        if not getattr(warnings.showwarning, "x3dtrace_sink", False):
+            previous = warnings.showwarning
+
+            def show(message, category, filename, lineno, file=None, line=None):
+                records = _SINK.records
+                if records is not None and issubclass(category, X3DWarning):
+                    records.append((category, str(message)))
+                else:
+                    previous(message, category, filename, lineno, file, line)
+
+            show.x3dtrace_sink = True
+            warnings.showwarning = show
+        first = warnings.filters[0] if warnings.filters else None
+        if not (first and first[0] == "always" and first[2] is X3DWarning):
+            warnings.filterwarnings("always", category=X3DWarning)
+
+
+@contextlib.contextmanager
+def _recording(records: list):
+    _SINK.records = records
+    try:
+        yield records
+    finally:
+        _SINK.records = None
+
+
+class _Bundles:
+    """Materialised bundles of this worker process: digest → private folder (LRU)."""
+
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.folders: collections.OrderedDict = collections.OrderedDict()
+        self.users: collections.Counter = collections.Counter()
+
+    @staticmethod
+    def _scratch() -> str | None:
+        try:
+            from distributed import get_worker
+            return get_worker().local_directory    # removed when the worker closes
+        except (ImportError, ValueError, AttributeError):
+            return None
+
+    def acquire(self, bundle: SceneBundle) -> Path:
+        with self.lock:
+            folder = self.folders.get(bundle.digest)
+            if folder is None:
+                folder = _materialise(bundle, self._scratch())
+                self.folders[bundle.digest] = folder
+            self.folders.move_to_end(bundle.digest)
+            self.users[bundle.digest] += 1
+            for digest in list(self.folders)[:-KEEP_BUNDLES]:
+                if not self.users[digest]:
+                    shutil.rmtree(self.folders.pop(digest), ignore_errors=True)
+            return folder
+
+    def release(self, digest: str) -> None:
+        with self.lock:
+            self.users[digest] -= 1
+
+    def clear(self) -> None:
+        with self.lock:
+            for folder in self.folders.values():
+                shutil.rmtree(folder, ignore_errors=True)
+            self.folders.clear()
+
+
+_BUNDLES = _Bundles()
+atexit.register(_BUNDLES.clear)
+
+
+def _materialise(bundle: SceneBundle, scratch: str | None) -> Path:
+    """Write a bundle into a new private folder (same relative layout); its path.
+
+    Each relative path is checked (no absolute path, no ``..``), so a bundle can only
+    write inside its folder.
+    """
+    if content_digest(bundle.files, bundle.scene) != bundle.digest:
+        raise X3DError("the scene bundle arrived damaged (its content hash differs)")
+    root = Path(tempfile.mkdtemp(prefix="x3dtrace-scene-", dir=scratch)).resolve()
+    try:
+        for rel, data in bundle.files.items():
+            pure = PurePosixPath(rel)                   # canonical, relative, inside
+            if pure.as_posix() != rel or pure.is_absolute() or rel in ("", ".") or any(
+                    p == ".." or "\0" in p or "\\" in p for p in pure.parts):
+                raise X3DError(f"the scene bundle holds a bad path {rel!r}")
+            parts = pure.parts
+            target = root.joinpath(*parts)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with open(target, "xb") as fh:
+                fh.write(data)
+    except BaseException:
+        shutil.rmtree(root, ignore_errors=True)
+        raise
+    return root
+
+
+class _Scenes(threading.local):
+    """This thread's loaded scenes (a Scene's caches are not shared between threads)."""
+
+    def __init__(self):
+        self.entries: collections.OrderedDict = collections.OrderedDict()
+
+
+_SCENES = _Scenes()
+
+
+def _scene_for(job: ClusterJob, folder: Path | None):
+    """The loaded scene of ``job`` in this thread (loaded once per thread and folder)."""
+    from x3dtrace.scene import load
+
+    key = (job.digest, str(folder), job.scene, job.allow_outside)
+    scene = _SCENES.entries.get(key)
+    if scene is not None:
+        _SCENES.entries.move_to_end(key)
+        return scene
+    if folder is None:
+        path, allowed = Path(job.scene), job.allow_outside
+    else:
+        path = folder.joinpath(*PurePosixPath(job.scene).parts)
+        allowed = tuple(str(folder.joinpath(*PurePosixPath(r).parts)) if r else str(folder)
+                        for r in job.allow_outside)
+    with _recording([]):                                # the client showed load warnings
+        scene = load(path, allow_outside=allowed)
+        if job.shared:
+            seen = scene_bundle(scene, job.allow_outside, check_layout=False).digest
+            if seen != job.digest:
+                raise X3DError(f"this worker reads different files at {path} than the client "
+                               "(--shared-path needs the same files at the same paths on "
+                               "every worker)")
+    _SCENES.entries[key] = scene
+    while len(_SCENES.entries) > 2:
+        _SCENES.entries.popitem(last=False)
+    return scene
+
+
+def _png_bytes(rgb8: np.ndarray) -> bytes:
+    """PNG bytes of a uint8 image, encoded as :func:`x3dtrace.output.image.save_png` does."""
+    from PIL import Image
+
+    buffer = io.BytesIO()
+    Image.fromarray(rgb8, "RGBA" if rgb8.shape[-1] == 4 else "RGB").save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
+def render_frame(job: ClusterJob, k: int, t: float, bundle: SceneBundle | None) -> FrameResult:
+    """The frame task: render frame k at time t and encode it (runs on a worker)."""
+    from x3dtrace._version import __version__
+    from x3dtrace.output.image import to_8bit
+
+    _collect_warnings()
+    if job.version != __version__:
+        return FrameResult(k, t, None, {}, [], f"a worker runs x3dtrace {__version__} and the "
+                           f"client {job.version}: install the same version everywhere")
+    folder = None
+    records: list = []
+    try:
+        try:
+            folder = _BUNDLES.acquire(bundle) if bundle is not None else None
+            scene = _scene_for(job, folder)
+            with _recording(records):
+                result = scene.render_result(job.width, job.height, spp=job.spp, time=t,
+                                             **job.options)
+        except X3DError as exc:                 # final: returned, so it is not retried
+            return FrameResult(k, t, None, {}, [], _client_text(str(exc), folder, job))
+        rgb = result.color if not job.alpha else np.concatenate(
+            [result.color, result.alpha[..., None]], axis=-1)
+        image = to_8bit(rgb)
+        data = _png_bytes(image) if job.encode == "png" else image
+        messages = [(c, _client_text(m, folder, job)) for c, m in records]
+        return FrameResult(k, t, data, dict(result.timings), messages)
+    finally:
+        if folder is not None:
+            _BUNDLES.release(bundle.digest)
+
+
+def _client_text(message: str, folder: Path | None, job: ClusterJob) -> str:
+    """A worker's message with its private copy's folder named as the client's folder."""
+    return message if folder is None else message.replace(str(folder), job.client_root)
+
+
+def _hold(bundle: SceneBundle) -> SceneBundle:
+    """The bundle task: its value is the bundle (kept by the scheduler to recompute)."""
+    return bundle
+
+
+# -- the client side -----------------------------------------------------------------------
+def parse_scheduler(text: str) -> tuple[str, object]:
+    """("local", N) for ``local:N``, else ("remote", address); X3DError for a bad value."""
+    text = str(text).strip()
+    if text.lower().startswith("local"):
+        _, _, count = text.partition(":")
+        try:
+            n = int(count)
+        except ValueError:
+            n = 0
+        if n < 1 or text.lower()[:6] != "local:":
+            raise X3DError(f"--scheduler {text!r}: use local:N (N worker processes on this "
+                           "machine, N >= 1) or a scheduler address tcp://HOST:PORT")
+        return "local", n
+    if not text:
+        raise X3DError("--scheduler needs an address: tcp://HOST:PORT or local:N")
+    return "remote", text
+
+
+def check_scheduler(scheduler) -> None:
+    """X3DError now for a bad scheduler value or a missing dask.distributed."""
+    if isinstance(scheduler, str):
+        parse_scheduler(scheduler)
+    _distributed()
+
+
+def _local_cluster(distributed, n: int):
+    """N single-threaded worker processes and their scheduler, listening on 127.0.0.1 only.
+
+    No dashboard; the HTTP servers dask always starts (scheduler, workers) are bound to
+    127.0.0.1 explicitly (left to itself, dask 2024.1 binds a worker's to every
+    interface) on free ports, and serve only the health check.
+    """
+    import dask
+
+    class LoopbackNanny(distributed.Nanny):
+        def __init__(self, *args, **kwargs):
+            kwargs.update(dashboard=False, dashboard_address="127.0.0.1:0")
+            super().__init__(*args, **kwargs)
+
+    with dask.config.set({"distributed.scheduler.http.routes": ["distributed.http.health"],
+                          "distributed.worker.http.routes": ["distributed.http.health"]}):
+        return distributed.LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+            protocol="tcp://", scheduler_port=0, dashboard_address=None,
+            worker_class=LoopbackNanny, silence_logs=logging.ERROR,
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
+
+
+@contextlib.contextmanager
+def connect(scheduler):
+    """A connected ``distributed.Client`` for ``scheduler``; closed (with the cluster it
+    started) on exit, even after an error.
+
+    scheduler : ``"local:N"`` (a LocalCluster of N single-threaded worker processes bound
+        to 127.0.0.1, no dashboards), a scheduler address (``"tcp://HOST:PORT"``), or a
+        ``distributed.Client`` (used as is and left open).
+    """
+    distributed = _distributed()
+    if isinstance(scheduler, distributed.Client):
+        yield scheduler
+        return
+    kind, value = parse_scheduler(scheduler)
+    with contextlib.ExitStack() as stack:
+        if kind == "local":
+            cluster = _local_cluster(distributed, value)
+            stack.callback(cluster.close)
+            address = cluster
+        else:
+            address = value
+        try:
+            client = distributed.Client(address, timeout=CONNECT_TIMEOUT,
+                                        set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise X3DError(f"cannot reach the dask scheduler at {value}: {exc}") from None
+        stack.callback(client.close)
+        yield client
+
+
+class _DeferredSignals:
+    """While gathering frames, run the Python SIGINT/SIGTERM handlers (which raise
+    KeyboardInterrupt) at safe points instead of wherever the main thread is.
+
+    A KeyboardInterrupt raised inside dask's client code can leave a lock its event-loop
+    thread needs held, and then cancelling and closing hang.  Here a signal only sets a
+    flag; :meth:`check` (called between frames, and every 0.2 s while waiting) and the
+    exit run the original handler.  Handlers that are not Python functions (SIG_DFL,
+    SIG_IGN) are left alone; so is everything outside the main thread.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __enter__(self):
+        self.previous, self.caught = {}, None
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                handler = signal.getsignal(sig)
+                if callable(handler):
+                    self.previous[sig] = handler
+                    signal.signal(sig, self._catch)
+        return self
+
+    def _catch(self, signum, frame):
+        self.caught = signum
+
+    def check(self) -> None:
+        if self.caught is not None:
+            signum, self.caught = self.caught, None
+            self.previous[signum](signum, None)        # the CLI's and Python's raise here
+
+    def __exit__(self, kind, value, tb):
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+        if kind is None or not issubclass(kind, KeyboardInterrupt):
+            self.check()
+        return False
+
+
+def frame_results(job, items, scene, scheduler, *, shared_path: bool = False,
+                  retries: int = RETRIES):
+    """Render ``items`` [(k, t, path or None)] of a SequenceJob on a cluster; yield the
+    frames (``x3dtrace.output.sequence._Frame``) as they complete.
+
+    A path: the PNG bytes are written there atomically and the frame's image is None;
+    None: the frame carries its (h, w, 3|4) uint8 image.  Closing the generator cancels
+    the frames not yet done and closes what :func:`connect` opened.
+    """
+    from x3dtrace._version import __version__
+    from x3dtrace.output.frames import _Frame
+    from x3dtrace.output.image import atomic_write
+
+    _distributed()
+    if "resource_roots" in job.options:
+        raise X3DError("resource_roots cannot be sent to cluster workers; use allow_outside")
+    bundle = scene_bundle(scene, job.allow_outside, check_layout=not shared_path)
+    encode = "png" if all(path is not None for _, _, path in items) else "array"
+    if shared_path:
+        scene_path, allowed = str(Path(scene.graph.path).resolve()), tuple(
+            str(Path(d).resolve()) for d in job.allow_outside)
+    else:
+        scene_path, allowed = bundle.scene, bundle.allow_outside
+    spec = ClusterJob(bundle.digest, scene_path, allowed, shared_path, bundle.root, job.width,
+                      job.height, job.spp, dict(job.options), bool(job.alpha), encode,
+                      __version__)
+    options = options_digest(job, encode)
+    paths = {k: path for k, _, path in items}
+    with _DeferredSignals() as interrupts, connect(scheduler) as client:
+        interrupts.check()
+        futures, shipped = [], None
+        try:
+            if not shared_path:
+                import dask
+
+                # The bundle is embedded in the graph once, on purpose (the scheduler keeps
+                # it to recompute a lost copy): no "large graph" warning for it.
+                with dask.config.set({"distributed.admin.large-graph-warning-threshold":
+                                      max(bundle.nbytes * 2, 10 << 20)}):
+                    shipped = client.submit(_hold, bundle, key=f"x3dtrace-scene-{bundle.digest}",
+                                            retries=retries)
+            ks, ts = [k for k, _, _ in items], [t for _, t, _ in items]
+            futures = client.map(render_frame, [spec] * len(items), ks, ts,
+                                 [shipped] * len(items), retries=retries,
+                                 key=[frame_key(bundle.digest, k, t, options)
+                                      for k, t in zip(ks, ts)])
+            arrived: queue.SimpleQueue = queue.SimpleQueue()   # futures, as they complete
+            for future in futures:
+                future.add_done_callback(arrived.put)
+            for _ in futures:
+                while True:
+                    interrupts.check()
+                    try:
+                        future = arrived.get(timeout=0.2)
+                        break
+                    except queue.Empty:
+                        pass
+                result = _result(future)                     # a failure raises, one line
+                future.release()
+                if result.error is not None:
+                    raise X3DError(result.error)
+                path = paths[result.k]
+                if path is not None:
+                    atomic_write(path, lambda tmp, data=result.data: Path(tmp).write_bytes(data))
+                    image = None
+                else:
+                    image = result.data
+                yield _Frame(result.k, result.time, image, result.timings, result.warnings)
+        finally:
+            pending = [f for f in futures if not f.done()]
+            with contextlib.suppress(Exception):
+                if pending:
+                    client.cancel(pending)
+                if shipped is not None:
+                    shipped.release()
+
+
+def _result(future) -> FrameResult:
+    """The future's FrameResult; a failure on the cluster becomes a one-line X3DError."""
+    try:
+        return future.result()
+    except X3DError:
+        raise
+    except ModuleNotFoundError as exc:
+        raise X3DError(f"a dask worker cannot import {exc.name}: every worker needs x3dtrace "
+                       "installed (the same version as this machine)") from None
+    except Exception as exc:                    # KilledWorker, a worker's OSError, …
+        raise X3DError(f"frame task {future.key} failed on the cluster: "
+                       f"{type(exc).__name__}: {exc}") from None

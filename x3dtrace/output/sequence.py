@@ -1,0 +1,537 @@
+"""Frame sequences: which times to render, in which processes, and where to write them.
+
+    times  = frame_times(start, fps, frame_count(duration, fps))   # t_k = start + k/fps
+    output = parse_output("frames/frame_%04d.png")                  # or anim.gif/.apng/.webp/.mp4
+    report = render_sequence(job, times, output, jobs=2, resume=True)
+
+Frame k is rendered at ``start + k/fps``, computed from k (never accumulated),
+and each frame depends on its time alone (:mod:`x3dtrace.animation.values`), so frames
+can be rendered in any order and in any process: ``jobs > 1`` hands them to a
+:class:`~concurrent.futures.ProcessPoolExecutor` whose workers each load the
+scene once (the initializer), and the pixels are the same bytes as a serial
+run's.  ``scheduler=`` sends them to a dask.distributed cluster instead
+(:mod:`x3dtrace.output.cluster`).
+
+Writers
+-------
+* A pattern with one ``%d`` conversion (``frame_%04d.png``) writes one PNG per
+  frame, named by k (0-based), each atomically (temporary name, then rename),
+  so a frame file that exists is complete.  ``resume`` skips the frames whose
+  file exists with the right size and mode, and removes temporary files an
+  interrupted run left behind.
+* ``.gif``, ``.apng``, ``.webp`` (pillow) and ``.mp4`` (imageio-ffmpeg, the
+  ``video`` extra) are written whole, atomically, once every frame is ready
+  (mp4 streams frames in order as they arrive).  Frame durations are rounded
+  so that frame k starts at round(k/fps) in the format's time unit, which keeps
+  playback in step with the scene clock (GIF counts centiseconds).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import multiprocessing
+import os
+import re
+import signal
+import sys
+import threading
+import time as _time
+import warnings
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+
+import numpy as np
+
+from x3dtrace.model.errors import X3DError, X3DWarning
+from x3dtrace.output.frames import _Frame
+from x3dtrace.output.image import atomic_write, save_png, to_8bit
+
+__all__ = ["AnimationFile", "FrameFiles", "SequenceJob", "SequenceReport", "frame_count",
+           "frame_times", "parse_output", "render_sequence", "STAGES"]
+
+#: The stages of RenderResult.timings that add up to a frame (cast and shade are summed
+#: over the render's threads, so they can exceed the wall time spent tracing).
+STAGES = ("evaluate", "flatten", "build", "rays", "cast", "shade", "total")
+
+#: Container formats: file suffix → (pillow format or "mp4", supports alpha).
+CONTAINERS = {".gif": ("GIF", False), ".apng": ("PNG", True), ".webp": ("WEBP", True),
+              ".mp4": ("mp4", False)}
+
+MAX_FRAMES = 1_000_000
+
+
+# -- which frames --------------------------------------------------------------------------
+def frame_count(duration: float, fps: float) -> int:
+    """Frames k >= 0 with k/fps < duration: 8 s at 24 fps is 192 frames (t = 0 … 7.958).
+
+    A product duration·fps within 1e-9 of a whole number counts as that number,
+    so 0.3 s at 10 fps is 3 frames, not 4.  At least one frame.
+    """
+    duration, fps = float(duration), float(fps)
+    if not (math.isfinite(fps) and fps > 0):
+        raise X3DError(f"fps must be a finite number > 0, not {fps:g}")
+    if not (math.isfinite(duration) and duration > 0):
+        raise X3DError(f"duration must be a finite number of seconds > 0, not {duration:g}")
+    exact = duration * fps
+    nearest = round(exact)
+    n = nearest if abs(exact - nearest) <= 1e-9 * max(1.0, exact) else math.ceil(exact)
+    n = max(1, int(n))
+    if n > MAX_FRAMES:
+        raise X3DError(f"{n} frames is more than the limit of {MAX_FRAMES}")
+    return n
+
+
+def frame_times(start: float, fps: float, count: int) -> list[float]:
+    """[start + k/fps for k in range(count)]: each time from k, never accumulated."""
+    start, fps = float(start), float(fps)
+    if not math.isfinite(start):
+        raise X3DError(f"start must be a finite time, not {start:g}")
+    return [start + k / fps for k in range(int(count))]
+
+
+# -- where they go -------------------------------------------------------------------------
+_CONVERSION = re.compile(r"%(?:%|0?\d*d)")
+
+
+@dataclasses.dataclass(frozen=True)
+class FrameFiles:
+    """One PNG per frame: ``pattern % k`` (printf ``%d``, e.g. ``frames/frame_%04d.png``)."""
+
+    pattern: str
+
+    def path(self, k: int) -> Path:
+        return Path(self.pattern % k)
+
+
+@dataclasses.dataclass(frozen=True)
+class AnimationFile:
+    """One animated file written whole: ``format`` is a pillow format name or "mp4"."""
+
+    path: Path
+    format: str
+    alpha_ok: bool
+
+
+def parse_output(target) -> FrameFiles | AnimationFile:
+    """A frame pattern (``%d`` and .png) or an animation file (.gif, .apng, .webp, .mp4).
+
+    Raises X3DError with a one-line reason for anything else.
+    """
+    text = str(target)
+    conversions = [m for m in _CONVERSION.findall(text) if m != "%%"]
+    suffix = Path(text).suffix.lower()
+    if conversions:
+        if len(conversions) != 1:
+            raise X3DError(f"output {text!r} has {len(conversions)} %d conversions; a frame "
+                           "pattern needs exactly one, e.g. frames/frame_%04d.png")
+        if suffix != ".png":
+            raise X3DError(f"frame files are PNG: the pattern {text!r} must end in .png")
+        try:
+            text % 0
+        except (TypeError, ValueError):
+            raise X3DError(f"output {text!r} is not a valid frame pattern (use %d or %04d; "
+                           "write a literal % as %%)") from None
+        return FrameFiles(text)
+    if suffix in CONTAINERS:
+        fmt, alpha_ok = CONTAINERS[suffix]
+        return AnimationFile(Path(text), fmt, alpha_ok)
+    if suffix == ".png":
+        raise X3DError(f"output {text!r}: frames need a numbered pattern such as "
+                       "frames/frame_%04d.png (or use .apng for one animated file)")
+    raise X3DError(f"output {text!r}: use a frame pattern (frame_%04d.png) or a file "
+                   "ending in .gif, .apng, .webp or .mp4")
+
+
+def _load_imageio_ffmpeg():
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise X3DError("writing .mp4 needs imageio-ffmpeg: pip install x3dtrace[video]") from None
+    return imageio_ffmpeg
+
+
+def frame_durations_ms(count: int, fps: float, unit_ms: int = 1) -> list[int]:
+    """Per-frame display times in ms, multiples of ``unit_ms``, so that frame k starts
+    at round(k/fps) units: rounding never accumulates (24 fps in GIF: 40, 40, 50, …)."""
+    starts = [round(k * 1000.0 / (fps * unit_ms)) for k in range(count + 1)]
+    return [max(1, b - a) * unit_ms for a, b in zip(starts[:-1], starts[1:])]
+
+
+def _encode_pillow(output: AnimationFile, frames, fps: float, tmp: str) -> None:
+    from PIL import Image
+
+    images = [Image.fromarray(f, "RGBA" if f.shape[-1] == 4 else "RGB") for f in frames]
+    if not images:
+        raise X3DError("no frames to write")
+    extra = {"loop": 0}
+    if output.format == "GIF":
+        extra["duration"] = frame_durations_ms(len(images), fps, unit_ms=10)
+    elif output.format == "WEBP":
+        extra.update(duration=frame_durations_ms(len(images), fps), lossless=True)
+    else:                                              # APNG
+        extra["duration"] = frame_durations_ms(len(images), fps)
+    images[0].save(tmp, format=output.format, save_all=True, append_images=images[1:],
+                   **extra)
+
+
+def _encode_mp4(frames, fps: float, size: tuple[int, int], tmp: str) -> None:
+    imageio_ffmpeg = _load_imageio_ffmpeg()
+    width, height = size
+    # yuv420p (what players accept) needs even sides: repeat the last column/row.
+    ew, eh = width + width % 2, height + height % 2
+    writer = imageio_ffmpeg.write_frames(tmp, (ew, eh), fps=fps, codec="libx264",
+                                         pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
+                                         quality=None, macro_block_size=1,
+                                         output_params=["-crf", "18", "-f", "mp4"])
+    writer.send(None)
+    try:
+        for frame in frames:
+            if (ew, eh) != (width, height):
+                frame = np.pad(frame, ((0, eh - height), (0, ew - width), (0, 0)), mode="edge")
+            writer.send(np.ascontiguousarray(frame[..., :3]))
+    finally:
+        writer.close()
+
+
+# -- rendering one frame -------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class SequenceJob:
+    """What every frame shares (picklable: it is what a worker process receives).
+
+    options : RenderOptions keywords other than spp (viewpoint, threads, …).
+    """
+
+    scene: Path
+    width: int
+    height: int
+    spp: int = 1
+    options: dict = dataclasses.field(default_factory=dict)
+    alpha: bool = False
+    allow_outside: tuple = ()
+
+
+class _FrameRenderer:
+    """A loaded scene that renders frames of one job (in a worker, or in-process)."""
+
+    def __init__(self, job: SequenceJob, scene=None):
+        from x3dtrace.scene import load
+
+        if scene is None:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", X3DWarning)     # the parent showed them
+                scene = load(job.scene, allow_outside=job.allow_outside)
+        self.scene = scene
+        self.job = job
+
+    def render(self, k: int, t: float, path: str | None) -> _Frame:
+        job = self.job
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", X3DWarning)
+            result = self.scene.render_result(job.width, job.height, spp=job.spp, time=t,
+                                              **job.options)
+        messages = [(w.category, str(w.message)) for w in caught]
+        alpha = result.alpha if job.alpha else None
+        if path is not None:
+            save_png(result.color, path, alpha=alpha)
+            image = None
+        else:
+            rgb = result.color if alpha is None else np.concatenate(
+                [result.color, alpha[..., None]], axis=-1)
+            image = to_8bit(rgb)
+        return _Frame(k, t, image, dict(result.timings), messages)
+
+
+# Worker process state: the renderer its initializer built, and whether it is busy.
+_WORKER: _FrameRenderer | None = None
+_BUSY = False
+
+
+def _on_worker_sigterm(signum, frame):
+    if _BUSY:
+        raise KeyboardInterrupt           # unwind: atomic_write removes its temporary file
+    os._exit(128 + signum)
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        _time.sleep(0.5)
+    os._exit(1)                           # the parent died (even by SIGKILL): stop
+
+
+def _init_worker(job: SequenceJob, parent: int) -> None:
+    global _WORKER
+    signal.signal(signal.SIGINT, signal.SIG_IGN)           # Ctrl-C is the parent's to handle
+    signal.signal(signal.SIGTERM, _on_worker_sigterm)
+    if os.getppid() != parent:
+        os._exit(1)                       # the parent died while this worker was starting
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    _WORKER = _FrameRenderer(job)
+
+
+def _worker_frame(k: int, t: float, path: str | None) -> _Frame:
+    global _BUSY
+    _BUSY = True
+    try:
+        return _WORKER.render(k, t, path)
+    except KeyboardInterrupt:
+        os._exit(143)
+    except X3DError as exc:
+        raise X3DError(str(exc)) from None               # picklable with its message
+    finally:
+        _BUSY = False
+
+
+def _pool_context():
+    """"spawn": each worker is a fresh interpreter and a direct child of this process, so
+    it sees this process die (its parent pid changes) and nothing is inherited from a
+    process with threads.  Each worker pays for importing x3dtrace (about a second) once."""
+    return multiprocessing.get_context("spawn")
+
+
+# -- the sequence --------------------------------------------------------------------------
+@dataclasses.dataclass
+class SequenceReport:
+    """What a sequence run did.
+
+    frames : frames in the sequence; rendered / skipped (resume) counts
+    wall : seconds from the start (worker start-up included) to the last write
+    first : seconds until the first frame was rendered (start-up + one frame)
+    timings : per stage (STAGES), seconds summed over the rendered frames
+    """
+
+    frames: int
+    rendered: int
+    skipped: int
+    wall: float
+    timings: dict
+    first: float = 0.0
+
+    def per_frame(self) -> dict:
+        """Mean seconds per rendered frame for each stage."""
+        n = max(1, self.rendered)
+        return {k: v / n for k, v in self.timings.items()}
+
+
+def _is_complete(path: Path, size: tuple[int, int], mode: str) -> bool:
+    """An existing frame file of the right size and mode (written atomically, so whole)."""
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            return im.size == size and im.mode == mode and im.format == "PNG"
+    except (OSError, ValueError):
+        return False
+
+
+def _remove_stale_parts(output: FrameFiles, count: int) -> None:
+    """Delete temporary files (``.frame_0003.png.*.part``) an interrupted run left."""
+    folders: dict[Path, set[str]] = {}
+    for k in range(count):
+        p = output.path(k)
+        folders.setdefault(p.parent, set()).add(p.name)
+    for folder, names in folders.items():
+        if not folder.is_dir():
+            continue
+        for entry in folder.iterdir():
+            name = entry.name
+            if name.startswith(".") and name.endswith(".part"):
+                target = name[1:].rsplit(".", 2)[0]
+                if target in names:
+                    entry.unlink(missing_ok=True)
+
+
+class _Progress:
+    """tqdm on stderr when available; else a one-line counter with ETA.  Off unless enabled."""
+
+    def __init__(self, total: int, enabled: bool, desc: str = "frames"):
+        self.total, self.done, self.enabled = total, 0, enabled and total > 0
+        self._bar = None
+        self._t0 = _time.perf_counter()
+        if not self.enabled:
+            return
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            return
+        self._bar = tqdm(total=total, unit="frame", desc=desc, file=sys.stderr,
+                         dynamic_ncols=True, leave=False)
+
+    def update(self) -> None:
+        self.done += 1
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.update(1)
+            return
+        elapsed = _time.perf_counter() - self._t0
+        eta = elapsed / self.done * (self.total - self.done)
+        print(f"\rframe {self.done}/{self.total}  {self.done / elapsed:.2f} frames/s  "
+              f"ETA {eta:.0f} s ", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+        elif self.enabled:
+            print(file=sys.stderr)
+
+
+def _emit(messages: list, seen: set) -> None:
+    """Re-issue a frame's warnings, each text once per sequence (not once per frame)."""
+    for category, message in messages:
+        if (category, message) not in seen:
+            seen.add((category, message))
+            warnings.warn(category(message), stacklevel=2)
+
+
+def _results(job: SequenceJob, items: list, jobs: int, scene, scheduler=None,
+             shared_path: bool = False):
+    """Yield rendered _Frames as they complete (serial: in order)."""
+    if scheduler is not None and items:
+        from x3dtrace.output.cluster import frame_results
+
+        yield from frame_results(job, items, scene, scheduler, shared_path=shared_path)
+        return
+    if jobs <= 1 or len(items) <= 1:
+        renderer = _FrameRenderer(job, scene)
+        for k, t, path in items:
+            yield renderer.render(k, t, path)
+        return
+    pool = ProcessPoolExecutor(min(jobs, len(items)), mp_context=_pool_context(),
+                               initializer=_init_worker, initargs=(job, os.getpid()))
+    ok = False
+    processes = []
+    try:
+        pending = {pool.submit(_worker_frame, k, t, path) for k, t, path in items}
+        while pending:
+            processes = processes or list((getattr(pool, "_processes", None) or {}).values())
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                try:
+                    frame = future.result()
+                except BrokenProcessPool as exc:
+                    raise X3DError(
+                        f"a worker process stopped unexpectedly ({exc}); a script that "
+                        "renders with jobs > 1 must do it under if __name__ == '__main__'"
+                    ) from None
+                yield frame
+        ok = True
+    finally:
+        if not ok:
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                if process.is_alive():
+                    process.terminate()                      # SIGTERM: each cleans up
+        pool.shutdown(wait=True)
+
+
+def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile, *,
+                    fps: float = 24.0, jobs: int = 1, resume: bool = False,
+                    progress: bool = False, scene=None, scheduler=None,
+                    shared_path: bool = False) -> SequenceReport:
+    """Render frame k at ``times[k]`` for every k and write them to ``output``.
+
+    fps : frames per second of the playback (animation files' frame durations).
+    jobs : worker processes, each loading the scene once (1: in this process).  They
+        are spawned, so a script calling this with jobs > 1 needs the usual
+        ``if __name__ == "__main__":`` guard.
+    scene : the loaded ``job.scene`` if the caller has it (else it is loaded here, so
+        load errors and warnings come once, before any frame).
+    resume : skip frame files that exist complete (FrameFiles only).
+    progress : show a progress bar with ETA on stderr.
+    scheduler : render on a dask.distributed cluster instead (:mod:`x3dtrace.output.cluster`,
+        the ``cluster`` extra): ``"tcp://HOST:PORT"``, ``"local:N"`` or a
+        ``distributed.Client``; the frames are the same bytes.  Not with jobs > 1.
+    shared_path : with a scheduler, workers read the scene's files at the same paths
+        (a shared file system) instead of receiving them with the tasks.
+    Raises X3DError for bad options or a scene error in any frame.
+    """
+    from x3dtrace.scene import load
+
+    if scheduler is not None and jobs > 1:
+        raise X3DError("jobs > 1 and a scheduler exclude each other (local:N starts N "
+                       "worker processes)")
+    if shared_path and scheduler is None:
+        raise X3DError("shared_path applies to a cluster: it needs a scheduler")
+    if scheduler is not None:
+        from x3dtrace.output.cluster import check_scheduler
+
+        check_scheduler(scheduler)      # a bad address or no dask: fail before rendering
+    times = [float(t) for t in times]
+    if scene is None:                   # here, so errors and warnings come once, up front
+        scene = load(job.scene, allow_outside=job.allow_outside)
+    job = dataclasses.replace(job, scene=Path(job.scene).resolve(),
+                              allow_outside=tuple(str(Path(d).resolve())
+                                                  for d in job.allow_outside))
+    size = (job.width, job.height)
+    mode = "RGBA" if job.alpha else "RGB"
+    if isinstance(output, AnimationFile):
+        if resume:
+            raise X3DError(f"--resume needs frame files (a %d pattern): {output.path} is "
+                           "written whole at the end")
+        if job.alpha and not output.alpha_ok:
+            raise X3DError(f"{output.path.suffix} has no alpha channel: use .apng, .webp "
+                           "or PNG frames with --alpha")
+        if output.format == "mp4":
+            _load_imageio_ffmpeg()                          # fail before rendering
+    todo = list(range(len(times)))
+    if isinstance(output, FrameFiles):
+        if resume:
+            todo = [k for k in todo if not _is_complete(output.path(k), size, mode)]
+            _remove_stale_parts(output, len(times))
+        for folder in {output.path(k).parent for k in todo}:
+            folder.mkdir(parents=True, exist_ok=True)
+        items = [(k, times[k], str(output.path(k).resolve())) for k in todo]
+    else:
+        items = [(k, times[k], None) for k in todo]
+
+    totals = dict.fromkeys(STAGES, 0.0)
+    first = []
+    seen: set = set()
+    bar = _Progress(len(items), progress)
+    t0 = _time.perf_counter()
+
+    def collect(frames):
+        for frame in frames:
+            _emit(frame.warnings, seen)
+            for stage in STAGES:
+                totals[stage] += frame.timings.get(stage, 0.0)
+            bar.update()
+            if not first:
+                first.append(_time.perf_counter() - t0)
+            yield frame
+
+    results = _results(job, items, jobs, scene, scheduler, shared_path)
+    try:
+        stream = collect(results)
+        if isinstance(output, FrameFiles):
+            for _ in stream:
+                pass
+        elif output.format == "mp4":
+            atomic_write(output.path, lambda tmp: _encode_mp4(_in_order(stream), fps, size, tmp))
+        else:
+            frames = list(_in_order(stream))
+            atomic_write(output.path, lambda tmp: _encode_pillow(output, frames, fps, tmp))
+    except BaseException:
+        results.close()                 # stops the workers (they remove their own
+        if isinstance(output, FrameFiles):      # temporaries; a terminated one may not)
+            _remove_stale_parts(output, len(times))
+        raise
+    finally:
+        results.close()
+        bar.close()
+    return SequenceReport(len(times), len(items), len(times) - len(items),
+                          _time.perf_counter() - t0, totals, first[0] if first else 0.0)
+
+
+def _in_order(frames):
+    """Images of out-of-order frames, released in k order as soon as each is next."""
+    waiting, next_k = {}, 0
+    for frame in frames:
+        waiting[frame.k] = frame.image
+        while next_k in waiting:
+            yield waiting.pop(next_k)
+            next_k += 1
+    if waiting:
+        raise RuntimeError(f"frames missing from the sequence before {min(waiting)}")
