@@ -21,9 +21,10 @@ import numpy as np
 
 from x3dtrace.animation.values import evaluate
 from x3dtrace.frame.flatten import TessellationCache, flatten
-from x3dtrace.frame.types import DEFAULT_TOLERANCE_PX, FlattenOptions, FrameScene
+from x3dtrace.frame.types import FrameScene
 from x3dtrace.model.errors import X3DError, warn
 from x3dtrace.model.nodes import SceneGraph
+from x3dtrace.options import RenderOptions
 from x3dtrace.shading.background import background_color
 from x3dtrace.shading.integrator import (
     differentials,
@@ -40,60 +41,6 @@ _FLOAT32_MAX = float(np.finfo(np.float32).max)
 #: Limits that keep a render's time and memory bounded (README "Limits").
 MAX_PIXELS = 16384 * 16384
 MAX_SPP = 1024
-
-
-@dataclasses.dataclass(frozen=True)
-class RenderOptions:
-    """How to render.
-
-    spp : samples per pixel (1 = one ray through each pixel centre; k² = a k×k grid)
-    viewpoint : DEF name or description of the viewpoint (None: the first bound)
-    tessellation : fixed segments for Sphere/Cone/Cylinder (None: chosen per shape
-        from its size on screen so the silhouette is within ``tolerance_px``)
-    threads : worker threads; tile_rays : rays per tile
-    max_layers : surfaces a ray may pass (culled back faces) before it stops
-    seed_splines : spline interpolators in the course seed's form (no F± factors)
-    straighten_horizon : remove the viewpoint's roll (X_ITE's default behaviour)
-    kernel : "compiled" (numba, :mod:`x3dtrace.shading.kernels`) or "numpy" (the term-by-term
-        reference in :mod:`x3dtrace.shading.equation`); both give the same values
-    flat_normals : face normals instead of interpolated ones (speed/accuracy studies)
-    texture_mode : "modulate" (X3D 4, default) or "replace" (the X3D 3 colour tables)
-    texture_filter : "trilinear" (default) or "xite" (X_ITE's reference renders'
-        filter, for comparisons; it aliases: :mod:`x3dtrace.textures.texture`)
-    shadows : "x3d" (lights with shadows TRUE cast them), "all" or "none"
-    resource_roots : folders texture files may be read from (set by :class:`Scene`)
-    """
-
-    spp: int = 1
-    viewpoint: str | None = None
-    tessellation: int | None = None
-    tolerance_px: float = DEFAULT_TOLERANCE_PX
-    threads: int = 2
-    tile_rays: int = 1 << 16
-    max_layers: int = 16
-    seed_splines: bool = False
-    straighten_horizon: bool = False
-    kernel: str = "compiled"
-    flat_normals: bool = False
-    texture_mode: str = "modulate"
-    texture_filter: str = "trilinear"
-    shadows: str = "x3d"
-    resource_roots: tuple = ()
-
-    def flatten_options(self) -> FlattenOptions:
-        from x3dtrace.textures.texture import FILTERS
-        for name, value, allowed in (("texture_mode", self.texture_mode, ("modulate", "replace")),
-                                     ("texture_filter", self.texture_filter, FILTERS),
-                                     ("shadows", self.shadows, ("x3d", "all", "none")),
-                                     ("kernel", self.kernel, ("compiled", "numpy"))):
-            if value not in allowed:
-                raise X3DError(f"{name} must be one of {', '.join(allowed)}, not {value!r}")
-        return FlattenOptions(self.viewpoint, self.tessellation, self.tolerance_px,
-                              straighten_horizon=self.straighten_horizon,
-                              flat_normals=self.flat_normals,
-                              resource_roots=self.resource_roots,
-                              texture_mode=self.texture_mode,
-                              texture_filter=self.texture_filter, shadows=self.shadows)
 
 
 @dataclasses.dataclass
@@ -169,13 +116,31 @@ def _render_tile(frame, accel, tables, width, height, offsets, row0, row1, optio
     return {"rays": t1 - t0, "cast": stats["cast"], "shade": t2 - t1 - stats["cast"]}
 
 
-def _accelerator(frame: FrameScene, cache) -> Accelerator:
-    """The Embree scene of the frame: the previous frame's when the world mesh is the
-    same object and the camera did not move (geometry is re-centred on the camera)."""
-    last = getattr(cache, "last_accel", None)
-    if last is not None and last[0] is frame.mesh and np.array_equal(last[1],
-                                                                        frame.camera.position):
-        return last[2]
+class AcceleratorCache:
+    """The Embree scene of the last frame, owned by whoever renders a sequence of
+    frames (a :class:`~x3dtrace.scene.Scene`).
+
+    It is reused when the next frame's world mesh is the same object (the
+    tessellation cache returns the same :class:`~x3dtrace.frame.types.WorldMesh` when
+    nothing moved) and the camera did not move (geometry is re-centred on the camera).
+    """
+
+    def __init__(self):
+        self._last = None          # (WorldMesh, camera position, Accelerator)
+
+    def get(self, frame: FrameScene) -> Accelerator:
+        last = self._last
+        if (last is not None and last[0] is frame.mesh
+                and np.array_equal(last[1], frame.camera.position)):
+            return last[2]
+        accel = build_accelerator(frame)
+        self._last = (frame.mesh, frame.camera.position.copy(), accel)
+        return accel
+
+
+def build_accelerator(frame: FrameScene) -> Accelerator:
+    """The Embree scene of the frame's world mesh, centred on the camera; warns for
+    triangles too far for single-precision ray tracing."""
     accel = Accelerator(frame.mesh.positions, frame.mesh.triangles, frame.camera.position)
     if accel.dropped.any():
         for shape in np.unique(frame.mesh.tri_shape[accel.dropped]):
@@ -184,14 +149,13 @@ def _accelerator(frame: FrameScene, cache) -> Accelerator:
             warn(f"{count} triangle(s) reach more than {MAX_REACH:g} from the camera (or are "
                  "not finite), beyond single-precision ray tracing; not drawn", geometry.loc,
                  geometry.label())
-    if cache is not None:
-        cache.last_accel = (frame.mesh, frame.camera.position.copy(), accel)
     return accel
 
 
 def render_frame(graph: SceneGraph, width: int, height: int, time: float = 0.0,
                  options: RenderOptions = RenderOptions(),
-                 cache: TessellationCache | None = None, texture_cache=None) -> RenderResult:
+                 cache: TessellationCache | None = None, texture_cache=None,
+                 accel_cache: AcceleratorCache | None = None) -> RenderResult:
     """Render ``graph`` at ``time`` seconds: the whole pipeline, top to bottom."""
     check_size(width, height, options.spp)
     timings = {}
@@ -201,7 +165,7 @@ def render_frame(graph: SceneGraph, width: int, height: int, time: float = 0.0,
     frame = flatten(graph, values, (width, height), options.flatten_options(), cache,
                     texture_cache)
     t2 = _time.perf_counter()
-    accel = _accelerator(frame, cache)
+    accel = accel_cache.get(frame) if accel_cache is not None else build_accelerator(frame)
     t3 = _time.perf_counter()
     tables = ShadingTables.of(frame) if options.kernel == "compiled" else None
     timings.update(evaluate=t1 - t0, flatten=t2 - t1, build=t3 - t2)

@@ -10,7 +10,7 @@ from x3dtrace.animation import events
 from x3dtrace.frame.flatten import TessellationCache
 from x3dtrace.load.loader import LoadOptions, load_file, load_string
 from x3dtrace.model.nodes import SceneGraph
-from x3dtrace.render import RenderOptions, RenderResult, render_frame
+from x3dtrace.render import AcceleratorCache, RenderOptions, RenderResult, render_frame
 from x3dtrace.textures.texture import TextureCache
 
 
@@ -26,6 +26,7 @@ class Scene:
         self.graph = graph
         self._cache = TessellationCache()
         self._textures = TextureCache()
+        self._accels = AcceleratorCache()
         base = Path(graph.path).resolve().parent if graph.path != "<string>" else Path.cwd()
         self.resource_roots = (str(base),) + tuple(str(Path(p).resolve()) for p in allow_outside)
 
@@ -38,7 +39,8 @@ class Scene:
         """Render with full detail: colour, coverage, the flattened frame, timings."""
         options.setdefault("resource_roots", self.resource_roots)
         opts = RenderOptions(spp=spp, **options)
-        return render_frame(self.graph, width, height, time, opts, self._cache, self._textures)
+        return render_frame(self.graph, width, height, time, opts, self._cache, self._textures,
+                            self._accels)
 
     def render(self, width: int, height: int, spp: int = 1, time: float = 0.0,
                **options) -> np.ndarray:

@@ -396,7 +396,6 @@ class TessellationCache:
         self._max = max_entries
         self._versions: dict = {}        # (serial, segments) → keys, oldest first
         self._last_world = None          # (key, local meshes kept alive, WorldMesh)
-        self.last_accel = None           # (WorldMesh, camera position, Accelerator): render.py
 
     def world_mesh(self, instances, local_meshes, uv_matrices, build) -> "WorldMesh":
         """The frame's concatenated world mesh, reused as the same object when no

@@ -129,17 +129,6 @@ class WorldMesh:
     def n_triangles(self) -> int:
         return int(len(self.triangles))
 
-    def coplanar(self, origin: np.ndarray):
-        """:class:`~x3dtrace.trace.coincident.CoplanarIndex` of the triangles, built on first
-        use (only frames where a ray meets a culled back face need it) and kept with
-        this mesh, which never changes; ``origin`` centres its Embree scenes."""
-        index = self.__dict__.get("_coplanar")
-        if index is None:
-            from x3dtrace.trace.coincident import CoplanarIndex
-            index = CoplanarIndex(self.positions, self.triangles, origin)
-            self.__dict__["_coplanar"] = index        # a cache of immutable data
-        return index
-
 
 @dataclasses.dataclass(frozen=True)
 class ShapeInstance:

@@ -27,6 +27,7 @@ from x3dtrace.shading.kernels import ShadingTables, shade_opaque, shade_primary,
 from x3dtrace.shading.kernels import shading_normals as fast_normals
 from x3dtrace.shading.surface import Differentials, alpha_at, surface
 from x3dtrace.trace.accel import Accelerator
+from x3dtrace.trace.coincident import coplanar_index
 
 #: Relative offset of a restarted ray from the surface it leaves (× distance to the eye).
 OFFSET = 4e-6
@@ -156,7 +157,8 @@ def _classify(frame, accel, h, d, t_total, t_near, points, t_start):
     if back_solid.any():
         idx = np.flatnonzero(back_solid)
         eye = frame.camera.position
-        twin, u, v, twin_ng = frame.mesh.coplanar(eye).front_twin(
+        index = coplanar_index(accel, frame.mesh.positions, frame.mesh.triangles)
+        twin, u, v, twin_ng = index.front_twin(
             h.tri[idx], points[idx], d[idx], 2.0 * offset_distance(points[idx], eye))
         ok = twin >= 0
         if ok.any():

@@ -72,6 +72,10 @@ class Accelerator:
         #: (nt,) bool: triangles left out because a vertex lies beyond MAX_REACH of the
         #: origin (or is not finite), where Embree's float32 arithmetic overflows.
         self.dropped = np.zeros(self.n_triangles, bool)
+        #: Structures derived from the same triangles, built on first use by the trace
+        #: stage (:func:`x3dtrace.trace.coincident.coplanar_index`); they live and die
+        #: with this scene, as the triangles they describe do not change.
+        self.derived: dict = {}
         if self.n_triangles:
             relative = np.asarray(positions, dtype=np.float64) - self.origin
             far = ~(np.abs(relative).max(axis=1) <= MAX_REACH)        # NaN counts as far

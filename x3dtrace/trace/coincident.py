@@ -84,3 +84,13 @@ class CoplanarIndex:
             found[rows] = self.order[start + h.tri]
             u[rows], v[rows], ng[rows] = h.u, h.v, h.ng
         return found, u, v, ng
+
+
+def coplanar_index(accel, positions: np.ndarray, triangles: np.ndarray) -> CoplanarIndex:
+    """The :class:`CoplanarIndex` of the triangles ``accel`` was built from, built on
+    first use (only frames where a ray meets a culled back face need it) and kept with
+    that Embree scene, centred on the same origin."""
+    index = accel.derived.get("coplanar")
+    if index is None:
+        index = accel.derived["coplanar"] = CoplanarIndex(positions, triangles, accel.origin)
+    return index
