@@ -1,9 +1,11 @@
 """The renderer: scene at time t → linear RGB image.  The pipeline reads top to bottom:
 
-    values = evaluate(graph, t)            # animate: field values at t
-    frame  = flatten(graph, values, size)  # world-space triangles, lights, camera
-    accel  = Accelerator(frame.mesh, camera position)   # Embree build
-    per tile, in a thread pool:  rays → integrator.shade_rays → average samples
+    prepare_frame:                         # shared with probe, passes, analytic
+        values = evaluate(graph, t)            # animate: field values at t
+        frame  = flatten(graph, values, size)  # world-space triangles, lights, camera
+        accel  = Accelerator(frame.mesh, camera position)   # Embree build
+    run_tiles, in a thread pool:  rays → integrator.shade_rays → average samples
+    draw_lines                             # line and point geometry over the image
 
 Tiles bound the memory (a tile's rays and hits, never the whole image's),
 and each worker casts *and* shades its tile, since Embree and large numpy
@@ -19,9 +21,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from x3dtrace.animation.values import evaluate
+from x3dtrace.animation.values import FieldValues, evaluate
 from x3dtrace.frame.flatten import TessellationCache, flatten
-from x3dtrace.frame.types import FrameScene
+from x3dtrace.frame.types import FlattenOptions, FrameScene
 from x3dtrace.model.errors import X3DError, warn
 from x3dtrace.model.nodes import SceneGraph
 from x3dtrace.options import RenderOptions
@@ -152,46 +154,108 @@ def build_accelerator(frame: FrameScene) -> Accelerator:
     return accel
 
 
+@dataclasses.dataclass(frozen=True)
+class PreparedFrame:
+    """One frame made ready for casting: the objects every consumer of the pipeline
+    shares (the render, ``probe``, the passes and the analytic reference).
+
+    values : field values at ``time``; frame : the flattened world at (width, height);
+    accel : the Embree scene re-centred on the camera (None when not asked for);
+    tables : the compiled kernel's tables (None when ``options.kernel`` is "numpy");
+    cache : the tessellation cache ``frame`` was built with (it answers per-shape mesh
+    questions cheaply); timings : seconds of evaluate, flatten and build.
+    """
+
+    graph: SceneGraph
+    values: FieldValues
+    frame: FrameScene
+    accel: Accelerator | None
+    tables: ShadingTables | None
+    width: int
+    height: int
+    time: float
+    options: RenderOptions
+    cache: TessellationCache
+    timings: dict
+
+
+def prepare_frame(graph: SceneGraph, width: int, height: int, time: float = 0.0,
+                  options: RenderOptions = RenderOptions(),
+                  cache: TessellationCache | None = None, texture_cache=None,
+                  accel_cache: AcceleratorCache | None = None, *,
+                  flatten_options: FlattenOptions | None = None,
+                  accelerate: bool = True) -> PreparedFrame:
+    """The first half of the pipeline: animate, flatten, build the Embree scene.
+
+    flatten_options : instead of ``options.flatten_options()`` (the analytic
+    reference flattens coarsely: it does not trace the triangles); accelerate : build
+    the Embree scene (and the kernel tables).
+    """
+    check_size(width, height, options.spp)
+    cache = TessellationCache() if cache is None else cache
+    t0 = _time.perf_counter()
+    values = evaluate(graph, time, options.seed_splines)                    # animate
+    t1 = _time.perf_counter()
+    fopts = options.flatten_options() if flatten_options is None else flatten_options
+    frame = flatten(graph, values, (width, height), fopts, cache, texture_cache)   # flatten
+    t2 = _time.perf_counter()
+    accel = tables = None
+    if accelerate:                                                          # build
+        accel = accel_cache.get(frame) if accel_cache is not None else build_accelerator(frame)
+        tables = ShadingTables.of(frame) if options.kernel == "compiled" else None
+    t3 = _time.perf_counter()
+    return PreparedFrame(graph, values, frame, accel, tables, width, height, float(time),
+                         options, cache, {"evaluate": t1 - t0, "flatten": t2 - t1,
+                                          "build": t3 - t2})
+
+
+def tile_bounds(width: int, height: int, rays_per_pixel: int, tile_rays: int) -> list:
+    """[(row0, row1), …]: image rows cut into tiles of about ``tile_rays`` rays."""
+    rows_per_tile = max(1, tile_rays // (rays_per_pixel * width))
+    bounds = list(range(0, height, rows_per_tile)) + [height]
+    return list(zip(bounds[:-1], bounds[1:]))
+
+
+def run_tiles(tile, bounds, threads: int) -> list:
+    """The one tile loop: ``tile(row0, row1)`` for every tile, on ``threads`` worker
+    threads (Embree and large numpy operations release the GIL); the results in tile
+    order.  Ctrl-C drops the queued tiles."""
+    pool = ThreadPoolExecutor(max(1, threads))
+    try:
+        results = [f.result() for f in [pool.submit(tile, a, b) for a, b in bounds]]
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+    return results
+
+
 def render_frame(graph: SceneGraph, width: int, height: int, time: float = 0.0,
                  options: RenderOptions = RenderOptions(),
                  cache: TessellationCache | None = None, texture_cache=None,
                  accel_cache: AcceleratorCache | None = None) -> RenderResult:
     """Render ``graph`` at ``time`` seconds: the whole pipeline, top to bottom."""
-    check_size(width, height, options.spp)
-    timings = {}
     t0 = _time.perf_counter()
-    values = evaluate(graph, time, options.seed_splines)
-    t1 = _time.perf_counter()
-    frame = flatten(graph, values, (width, height), options.flatten_options(), cache,
-                    texture_cache)
-    t2 = _time.perf_counter()
-    accel = accel_cache.get(frame) if accel_cache is not None else build_accelerator(frame)
+    prepared = prepare_frame(graph, width, height, time, options, cache, texture_cache,
+                             accel_cache)                       # animate, flatten, build
+    frame, accel, tables = prepared.frame, prepared.accel, prepared.tables
     t3 = _time.perf_counter()
-    tables = ShadingTables.of(frame) if options.kernel == "compiled" else None
-    timings.update(evaluate=t1 - t0, flatten=t2 - t1, build=t3 - t2)
 
-    offsets = sample_offsets(options.spp)
+    offsets = sample_offsets(options.spp)                       # trace and shade, per tile
     n_pixels = width * height
     color = np.empty((n_pixels, 3), np.float32)
     alpha = np.empty(n_pixels, np.float32)
     tri = np.empty(n_pixels, np.int32)
     lines = frame.lines
     depth = np.empty(n_pixels) if lines is not None and not lines.is_empty else None
-    rows_per_tile = max(1, options.tile_rays // (options.spp * width))
-    bounds = list(range(0, height, rows_per_tile)) + [height]
-    pool = ThreadPoolExecutor(max(1, options.threads))
-    try:
-        futures = [pool.submit(_render_tile, frame, accel, tables, width, height, offsets, a, b,
-                               options, color, alpha, tri, depth)
-                   for a, b in zip(bounds[:-1], bounds[1:])]
-        tile_times = [f.result() for f in futures]
-    except BaseException:
-        pool.shutdown(wait=True, cancel_futures=True)   # Ctrl-C: drop the queued tiles
-        raise
-    pool.shutdown(wait=True)
-    if depth is not None:
+    tile_times = run_tiles(
+        lambda a, b: _render_tile(frame, accel, tables, width, height, offsets, a, b, options,
+                                  color, alpha, tri, depth),
+        tile_bounds(width, height, options.spp, options.tile_rays), options.threads)
+    if depth is not None:                                       # lines and points over it
         draw_lines(lines, frame.camera, width, height, color, alpha, depth)
     t4 = _time.perf_counter()
+    timings = dict(prepared.timings)
     for key in ("rays", "cast", "shade"):
         timings[key] = sum(t[key] for t in tile_times)
     timings["trace_wall"] = t4 - t3

@@ -27,18 +27,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
 
-from x3dtrace.animation.values import evaluate
-from x3dtrace.frame.flatten import flatten
 from x3dtrace.frame.types import FrameScene, ShapeInstance
 from x3dtrace.model import transforms as tf
 from x3dtrace.model.errors import X3DError
 from x3dtrace.model.nodes import SceneGraph
-from x3dtrace.render import RenderOptions, check_size, sample_offsets
+from x3dtrace.render import RenderOptions, prepare_frame, run_tiles, sample_offsets, tile_bounds
 from x3dtrace.shading.background import background_color
 from x3dtrace.shading.equation import apply_fog, shade
 from x3dtrace.shading.integrator import (
@@ -441,9 +438,10 @@ def analytic_frame(graph: SceneGraph, width: int, height: int, time: float = 0.0
     instances; its triangles are not used (tessellation is fixed at the
     minimum to make flattening cheap).
     """
-    values = evaluate(graph, time, options.seed_splines)
     fopts = dataclasses.replace(options.flatten_options(), tessellation=8, flat_normals=False)
-    return flatten(graph, values, (width, height), fopts), values
+    prepared = prepare_frame(graph, width, height, time, options, flatten_options=fopts,
+                             accelerate=False)
+    return prepared.frame, prepared.values
 
 
 def render_analytic(scene, width: int, height: int, spp: int = 1, time: float = 0.0,
@@ -459,15 +457,12 @@ def render_analytic(scene, width: int, height: int, spp: int = 1, time: float = 
     """
     graph = _graph(scene)
     opts = RenderOptions(spp=spp, **options)
-    check_size(width, height, spp)
     frame, values = analytic_frame(graph, width, height, time, opts)
     prepared = _prepare(frame, values)
     offsets = sample_offsets(spp)
     color = np.empty((height * width, 3))
     coverage = np.empty(height * width)
     shape = np.empty(height * width, np.int64)
-    rows_per_tile = max(1, opts.tile_rays // (spp * width))
-    bounds = list(range(0, height, rows_per_tile)) + [height]
 
     def tile(row0, row1):
         origins, directions = frame.camera.primary_rows(row0, row1, width, height, offsets)
@@ -477,9 +472,7 @@ def render_analytic(scene, width: int, height: int, spp: int = 1, time: float = 
         coverage[a:b] = hits.hit.reshape(-1, spp).mean(axis=1)
         shape[a:b] = hits.shape.reshape(-1, spp)[:, 0]
 
-    with ThreadPoolExecutor(max(1, opts.threads)) as pool:
-        for f in [pool.submit(tile, a, b) for a, b in zip(bounds[:-1], bounds[1:])]:
-            f.result()
+    run_tiles(tile, tile_bounds(width, height, spp, opts.tile_rays), opts.threads)
     if not np.all(np.isfinite(color)):
         raise X3DError("internal error: non-finite analytic pixel values", None, graph.path)
     return AnalyticImage(color.reshape(height, width, 3), coverage.reshape(height, width),

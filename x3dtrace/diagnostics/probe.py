@@ -28,13 +28,12 @@ import math
 import numpy as np
 
 from x3dtrace.animation import events as _events
-from x3dtrace.animation.values import FieldValues, evaluate
-from x3dtrace.frame.flatten import TessellationCache, flatten
+from x3dtrace.animation.values import evaluate
 from x3dtrace.frame.types import FrameScene
 from x3dtrace.model.errors import FileLoc, X3DError
 from x3dtrace.model.nodes import Access, Node, SceneGraph
 from x3dtrace.output.image import to_8bit
-from x3dtrace.render import RenderOptions, check_size, sample_offsets
+from x3dtrace.render import PreparedFrame, RenderOptions, prepare_frame, sample_offsets
 from x3dtrace.shading import integrator
 from x3dtrace.shading.equation import (
     LightTerms,
@@ -45,54 +44,26 @@ from x3dtrace.shading.equation import (
     shade,
     shade_physical_into,
 )
-from x3dtrace.shading.kernels import ShadingTables, shade_surface
+from x3dtrace.shading.kernels import shade_surface
 from x3dtrace.shading.kernels import shading_normals as fast_normals
 from x3dtrace.shading.surface import Surface, shading_normals, surface
-from x3dtrace.trace.accel import Accelerator
 
 # -- casting rays as the renderer does ----------------------------------------------------
 
 
-@dataclasses.dataclass(frozen=True)
-class FrameSetup:
-    """One frame made ready for casting: the renderer's own objects.
-
-    values : field values at ``time``; frame : the flattened world at ``size``;
-    accel : the Embree scene re-centred on the camera; tables : the compiled
-    kernel's tables (None when ``options.kernel`` is "numpy"); cache : the
-    tessellation cache ``frame`` was built with (it answers per-shape mesh
-    questions cheaply).
-    """
-
-    graph: SceneGraph
-    values: FieldValues
-    frame: FrameScene
-    accel: Accelerator
-    tables: ShadingTables | None
-    width: int
-    height: int
-    time: float
-    options: RenderOptions
-    cache: TessellationCache
+#: What :func:`prepare` returns: the renderer's own prepared frame.
+FrameSetup = PreparedFrame
 
 
-def prepare(scene, width: int, height: int, time: float = 0.0, **options) -> FrameSetup:
-    """Evaluate, flatten and build the accelerator of ``scene`` as ``render_frame`` does.
+def prepare(scene, width: int, height: int, time: float = 0.0, **options) -> PreparedFrame:
+    """Evaluate, flatten and build the accelerator of ``scene`` with the renderer's own
+    :func:`~x3dtrace.render.prepare_frame`.
 
     scene : a :class:`~x3dtrace.scene.Scene`; options : RenderOptions keywords
     (viewpoint, tessellation, seed_splines, straighten_horizon, kernel, spp, …).
     """
     options.setdefault("resource_roots", getattr(scene, "resource_roots", ()))
-    opts = RenderOptions(**options)
-    check_size(width, height, opts.spp)
-    graph = scene.graph
-    values = evaluate(graph, time, opts.seed_splines)
-    cache = TessellationCache()
-    frame = flatten(graph, values, (width, height), opts.flatten_options(), cache)
-    accel = Accelerator(frame.mesh.positions, frame.mesh.triangles, frame.camera.position)
-    tables = ShadingTables.of(frame) if opts.kernel == "compiled" else None
-    return FrameSetup(graph, values, frame, accel, tables, width, height, float(time), opts,
-                      cache)
+    return prepare_frame(scene.graph, width, height, time, RenderOptions(**options))
 
 
 @dataclasses.dataclass(frozen=True)
