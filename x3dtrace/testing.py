@@ -19,7 +19,9 @@ from numpy.testing import assert_allclose
 
 from x3dtrace.diagnostics import metrics
 from x3dtrace.diagnostics.compare import compare_images, load_image, write_heatmap
-from x3dtrace.diagnostics.probe import format_value, probe_field, probe_pixel
+from x3dtrace.diagnostics.fields import probe_field
+from x3dtrace.diagnostics.numbers import format_value
+from x3dtrace.diagnostics.probe import probe_pixel
 from x3dtrace.output.image import to_8bit
 from x3dtrace.scene import Scene, load, loads
 

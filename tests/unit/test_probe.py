@@ -23,7 +23,8 @@ import x3dtrace
 from tests.conftest import SCENES, x3d
 from x3dtrace.animation.values import evaluate
 from x3dtrace.cli import main
-from x3dtrace.diagnostics.probe import event_log, prepare, probe_field, probe_pixel, probe_setup
+from x3dtrace.diagnostics.fields import event_log, probe_field
+from x3dtrace.diagnostics.probe import prepare, probe_pixel, probe_setup
 
 CUBE = str(SCENES / "cube.x3d")
 SPLINE = str(SCENES / "spline.x3d")

@@ -59,6 +59,11 @@ Decisions where the standard is open (see X3D-NOTES.md section 6)
   has no effect (X_ITE ignores it too).
 * EaseInEaseOut: emits u' without mapping it back into the key interval
   (X_ITE, FreeWRL); ``map_to_keys=True`` gives k_i + u'(k_i+1 - k_i).
+
+Why one module of this size: every interpolator shares the key search, the
+key checks and the spline machinery (Hermite with F± factors, velocities),
+and each kind is a few lines on top of them; the docstring above is their
+one shared contract.
 """
 
 from __future__ import annotations

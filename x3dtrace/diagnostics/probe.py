@@ -23,15 +23,12 @@ the cascade's events at that timestamp.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
-from x3dtrace.animation import events as _events
-from x3dtrace.animation.values import evaluate
+from x3dtrace.diagnostics.numbers import jsonable, num, vec
 from x3dtrace.frame.types import FrameScene
-from x3dtrace.model.errors import FileLoc, X3DError
-from x3dtrace.model.nodes import Access, Node, SceneGraph
+from x3dtrace.model.errors import X3DError
 from x3dtrace.output.image import to_8bit
 from x3dtrace.render import PreparedFrame, RenderOptions, prepare_frame, sample_offsets
 from x3dtrace.shading import integrator
@@ -362,20 +359,6 @@ def _light_reports(frame: FrameScene, s: Surface, visibility) -> tuple[LightRepo
 # -- text ---------------------------------------------------------------------------------
 
 
-def num(x: float, digits: int = 6) -> str:
-    """A number for reading: ``digits`` significant digits, no ``-0``."""
-    x = float(x)
-    if x == 0:
-        return "0"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return f"{x:.{digits}g}"
-
-
-def vec(v, digits: int = 6) -> str:
-    return "(" + ", ".join(num(c, digits) for c in np.asarray(v).ravel()) + ")"
-
-
 def _scalar_or_vec(v) -> str:
     v = np.asarray(v, dtype=np.float64).ravel()
     return num(v[0]) if np.all(v == v[0]) else vec(v)
@@ -486,162 +469,3 @@ def _final_lines(p: PixelProbe) -> list[str]:
 # -- fields ---------------------------------------------------------------------------------
 
 
-@dataclasses.dataclass(frozen=True)
-class FieldProbe:
-    """The value of ``node.field`` at ``time``.
-
-    field : the stored field's name (``set_x``/``x_changed`` resolve to ``x``)
-    changed : an event set it at this timestamp (else: the value as loaded)
-    event : the field is an event (outputOnly/inputOnly), read from the
-    cascade's record; value None then means no event at this timestamp.
-    """
-
-    scene: str
-    def_name: str
-    node_type: str
-    field: str
-    field_type: str
-    access: str
-    time: float
-    value: object
-    changed: bool
-    event: bool
-
-    def as_dict(self) -> dict:
-        return jsonable({"scene": self.scene, "node": self.def_name, "node_type": self.node_type,
-                         "field": self.field, "field_type": self.field_type,
-                         "access": self.access, "time": self.time,
-                         "value": _value_json(self.value), "changed": self.changed,
-                         "event": self.event})
-
-    def text(self) -> str:
-        name = f"{self.def_name}.{self.field}"
-        if self.event and self.value is None:
-            return f"{name}: no event at t = {num(self.time)} s ({self.access} {self.field_type})\n"
-        return f"{name} = {format_value(self.value)}\n"
-
-
-def probe_field(scene, spec: str, time: float = 0.0, seed_splines: bool = False) -> FieldProbe:
-    """``DEF.field`` of ``scene`` after the event cascade at ``time`` seconds.
-
-    Accepts a stored field (``esfera.translation``), its event names
-    (``esfera.set_translation``, ``esfera.translation_changed``) and pure
-    events (``move.value_changed``, ``relogio.fraction_changed``).  Raises
-    :class:`X3DError` naming the available DEF names or fields.
-    """
-    graph = scene.graph
-    node, field = resolve_field(graph, spec)
-    fspec = node.type.field(field)
-    common = dict(scene=str(graph.path), def_name=node.def_name, node_type=node.type_name,
-                  field=field, field_type=fspec.type.name, access=fspec.access.value,
-                  time=float(time))
-    if fspec.access.readable_at_load:
-        values = evaluate(graph, time, seed_splines)
-        return FieldProbe(value=values.get(node, field), changed=values.is_changed(node, field),
-                          event=False, **common)
-    log = event_log(graph, time, seed_splines)
-    key = (node.serial, field)
-    return FieldProbe(value=log.get(key), changed=key in log, event=True, **common)
-
-
-def resolve_field(graph: SceneGraph, spec: str) -> tuple[Node, str]:
-    """(node, field name) of ``DEF.field``; event aliases of inputOutput fields resolve."""
-    def_name, dot, field = spec.rpartition(".")
-    where = FileLoc(graph.path)
-    if not dot or not def_name or not field:
-        raise X3DError(f"{spec!r} is not DEF.field (e.g. esfera.translation)", where)
-    node = graph.defs.get(def_name)
-    if node is None:
-        raise X3DError(f"no node has DEF name {def_name!r}; DEF names: "
-                       f"{_listing(sorted(graph.defs))}", where)
-    if node.type.field(field) is None:
-        base = field[4:] if field.startswith("set_") else (
-            field[:-8] if field.endswith("_changed") else None)
-        spec_base = node.type.field(base) if base else None
-        if spec_base is None or spec_base.access is not Access.INOUT:
-            raise X3DError(f"no such field; {node.type_name} fields: "
-                           f"{_listing(sorted(node.type.fields))}", node.loc, node.label(), field)
-        field = base
-    return node, field
-
-
-def _listing(names, limit: int = 40) -> str:
-    names = list(names)
-    if not names:
-        return "none"
-    shown = ", ".join(names[:limit])
-    return shown + (f", … ({len(names) - limit} more)" if len(names) > limit else "")
-
-
-def event_log(graph: SceneGraph, t: float, seed_splines: bool = False) -> dict:
-    """``{(serial, field): value}`` of every event sent or received at timestamp ``t``
-    (the event cascade's own record, outputs such as ``value_changed`` included)."""
-    log: dict = {}
-    _events.cascade(graph, t, seed_splines, log)
-    return log
-
-
-def format_value(value, digits: int = 17) -> str:
-    """A field value as X3D writes it: ``0 0 0``, ``TRUE``, ``"text"``, ``NULL``.
-
-    Numbers get up to 17 significant digits (enough to read a float64 back
-    exactly), without trailing zeros.
-    """
-    if value is None:
-        return "NULL"
-    if isinstance(value, (bool, np.bool_)):
-        return "TRUE" if value else "FALSE"
-    if isinstance(value, Node):
-        return value.label()
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, (int, float, np.integer, np.floating)):
-        return _exact(value, digits)
-    if isinstance(value, np.ndarray):
-        if value.ndim <= 1:
-            return " ".join(_exact(v, digits) for v in value)
-        return ", ".join(" ".join(_exact(v, digits) for v in row) for row in value)
-    if isinstance(value, tuple):
-        if len(value) == 4 and isinstance(value[3], np.ndarray):          # SFImage
-            w, h, c, pixels = value
-            return " ".join([str(w), str(h), str(c)] + [hex(int(p)) for p in pixels])
-        return "[" + ", ".join(format_value(v, digits) for v in value) + "]"
-    return str(value)
-
-
-def _exact(x, digits: int) -> str:
-    if isinstance(x, (int, np.integer)):
-        return str(int(x))
-    x = float(x)
-    if x == 0:
-        return "0"
-    return f"{x:.{digits}g}" if digits < 17 else repr(x).removesuffix(".0")
-
-
-def _value_json(value):
-    if isinstance(value, Node):
-        return value.label()
-    if isinstance(value, tuple) and len(value) == 4 and isinstance(value[3], np.ndarray):
-        return list(value[:3]) + [value[3].tolist()]
-    if isinstance(value, tuple):
-        return [_value_json(v) for v in value]
-    return value
-
-
-def jsonable(obj):
-    """Lists, floats and ints for ``json.dumps``; non-finite floats become None (null)."""
-    if isinstance(obj, dict):
-        return {k: jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) + 0.0 if math.isfinite(obj) else None     # + 0.0: no -0.0
-    if isinstance(obj, Node):
-        return obj.label()
-    return obj

@@ -47,6 +47,11 @@ mapbox_earcut on the polygon projected onto its Newell-normal plane, one
 polygon at a time (the only per-face Python loop).  Everything else is
 vectorised numpy; the all-triangles and all-quads coordIndex layouts take a
 faster path.
+
+Why one module of this size: the seven mesh nodes share one pipeline (faces →
+triangles → per-corner normals within creaseAngle → colour, normal and texture
+indices), and the conventions above are that pipeline's contract; each node
+adds only its face list.
 """
 
 from __future__ import annotations

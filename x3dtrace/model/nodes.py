@@ -7,7 +7,11 @@ differ a field carries a per-version default.
 
 A loaded scene is a :class:`SceneGraph`: root nodes, the DEF table and the
 routes.  Nothing in it changes after loading; animation produces separate
-per-time values (``animate.py``).
+per-time values (:mod:`x3dtrace.animation.values`).
+
+Why one module of this size: it is the table of every node type x3dtrace knows
+(about 150 declarations, one line or a few each) with the few classes that read
+it; split by X3D component it would scatter one table over a dozen files.
 """
 
 from __future__ import annotations

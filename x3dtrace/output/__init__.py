@@ -1,0 +1,3 @@
+"""Colour → files: the image encoders, frame sequences and animation containers, and the
+dask cluster that renders frames elsewhere.
+"""

@@ -1,0 +1,3 @@
+"""Rays → hits: the one wrapper of embreex (float32 is confined here) and the coplanar
+front-face index.
+"""
