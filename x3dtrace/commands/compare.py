@@ -58,7 +58,7 @@ def run(args) -> int:
         load_image,
         write_heatmap,
     )
-    from x3dtrace.diagnostics.probe import jsonable
+    from x3dtrace.diagnostics.numbers import jsonable
     from x3dtrace.load.loader import SCENE_SUFFIXES
     from x3dtrace.model.errors import X3DError
 

@@ -21,7 +21,7 @@ def run(args) -> int:
     if args.output is not None:
         raise X3DError("-o/--output goes with --pass (probe --pixel and --field print)")
     if args.field is not None:
-        from x3dtrace.diagnostics.probe import probe_field
+        from x3dtrace.diagnostics.fields import probe_field
 
         probe = probe_field(scene, args.field, args.time, seed_splines=args.seed_splines)
     else:
