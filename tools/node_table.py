@@ -142,9 +142,7 @@ def status(node_type: NodeType) -> str:
     if node_type.container_field == "metadata" or node_type.name in INFORMATION:
         return IGNORED
     if "geometry" in roles and "lines" not in roles:
-        built = node_type.name in tessellate._MESH_BUILDERS or \
-            node_type.name in tessellate.CURVED or node_type.name == "Box"
-        if not built:
+        if node_type.name not in tessellate.BUILDERS:
             return IGNORED
     return RENDERED
 

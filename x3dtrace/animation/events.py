@@ -56,7 +56,7 @@ def check(graph: SceneGraph) -> None:
     for node in graph.walk():
         name = node.type_name
         try:
-            if name == "TimeSensor":
+            if "timesensor" in node.type.roles:
                 check_timesensor(node["cycleInterval"])
             elif name in _LINEAR or name in _SPLINES:
                 per_key = _LINEAR[name][1] if name in _LINEAR else 1
@@ -69,7 +69,7 @@ def check(graph: SceneGraph) -> None:
             raise X3DError(exc.reason, node.loc, node.label(), exc.field) from None
     _check_skinning(graph)
     for route in graph.routes:
-        if route.to_node.type_name == "TimeSensor":
+        if "timesensor" in route.to_node.type.roles:
             # Sensors are evaluated in closed form from their file values (a frame
             # depends on t alone), so an event into one would change nothing: say so.
             warn(f"events into TimeSensor fields are not followed: "
@@ -277,7 +277,7 @@ def cascade(graph: SceneGraph, t: float, seed_splines: bool = False,
         run(runtime.start(node), load_sent)
     drain(load_sent)
     for node in nodes:
-        if node.type_name == "TimeSensor":
+        if "timesensor" in node.type.roles:
             for field, value in _sensor_events(node, t):
                 queue.append((node, field, value))
     drain(set())

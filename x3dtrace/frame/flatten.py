@@ -19,6 +19,8 @@ import numpy as np
 from x3dtrace.animation.values import FieldValues
 from x3dtrace.frame.appearance import _appearance, _texgen, _texture_transform, _TextureTable
 from x3dtrace.frame.camera import Camera, validate_fov
+from x3dtrace.frame.lights import headlight as _headlight
+from x3dtrace.frame.lights import light_from_node as _light
 from x3dtrace.frame.types import (
     PANORAMA_FACES,
     SLOTS,
@@ -26,7 +28,6 @@ from x3dtrace.frame.types import (
     FlattenOptions,
     Fog,
     FrameScene,
-    Light,
     Materials,
     ShapeInstance,
     WorldMesh,
@@ -57,49 +58,44 @@ class _Collect:
     local_fogs: list = dataclasses.field(default_factory=list)    # Fog | None
 
 
-def _light(node: Node, values: FieldValues, world: np.ndarray) -> Light:
-    get = lambda f: values.get(node, f)  # noqa: E731
-    kind = {"DirectionalLight": "directional", "PointLight": "point",
-            "SpotLight": "spot"}[node.type_name]
-    m3 = world[:3, :3]
-    direction = np.zeros(3)
-    if kind != "point":
-        direction = tf.unitize(tf.apply_vectors(m3, np.asarray(get("direction"), float)),
-                               np.array([0.0, 0.0, -1.0]))
-    location = np.zeros(3)
-    attenuation = np.array([1.0, 0.0, 0.0])
-    radius, beam, cutoff = math.inf, 0.0, 0.0
-    if kind != "directional":
-        location = tf.apply_points(world, np.asarray(get("location"), float)[None])[0]
-        attenuation = np.maximum(np.asarray(get("attenuation"), float), 0.0)
-        radius = float(get("radius"))
-        if radius < 0:
-            raise X3DError(f"radius must be ≥ 0, got {radius:g}", node.loc, node.label(), "radius")
-    if kind == "spot":
-        cutoff = float(get("cutOffAngle"))
-        beam = min(float(get("beamWidth")), cutoff)     # beamWidth > cutOffAngle → cutOffAngle
-    try:
-        light_from_world = np.linalg.inv(world)
-    except np.linalg.LinAlgError:
-        light_from_world = np.linalg.pinv(world)
-    intensity = float(get("intensity"))
-    if intensity < 0:
-        raise X3DError(f"intensity must be ≥ 0, got {intensity:g}", node.loc, node.label(),
-                       "intensity")
-    return Light(kind, np.asarray(get("color"), float), intensity,
-                 float(np.clip(get("ambientIntensity"), 0.0, 1.0)), location, direction,
-                 attenuation, radius, beam, cutoff, light_from_world, bool(get("shadows")),
-                 node.label(), float(np.clip(get("shadowIntensity"), 0.0, 1.0)))
+def _children(node: Node, world: np.ndarray, c: _Collect):
+    """A group's frame and the children it draws: Group's rule, all of ``children``."""
+    return world, c.values.get(node, "children")
 
 
-#: Grouping nodes with Transform's fields (translation, rotation, scale, scaleOrientation,
-#: center) and matrix.
-_TRANSFORMS = {"Transform", "HAnimHumanoid", "HAnimJoint", "HAnimSite"}
+def _billboard(node: Node, world: np.ndarray, c: _Collect):
+    c.view_dependent = True
+    if c.viewer is not None:
+        world = world @ tf.linear(_billboard_rotation(world, c.values.get(node, "axisOfRotation"),
+                                                      c.viewer))
+    return world, c.values.get(node, "children")
+
+
+def _humanoid(node: Node, world: np.ndarray, c: _Collect):
+    # A humanoid draws its skeleton and its skin; joints, segments and sites are
+    # lists of nodes inside the skeleton (USE), not drawn again.
+    return world, c.values.get(node, "skeleton") + c.values.get(node, "skin")
+
+
+def _switch(node: Node, world: np.ndarray, c: _Collect):
+    children, choice = c.values.get(node, "children"), c.values.get(node, "whichChoice")
+    return world, (children[choice],) if 0 <= choice < len(children) else ()
+
+
+def _lod(node: Node, world: np.ndarray, c: _Collect):
+    c.view_dependent = True
+    return world, _lod_level(node, c.values.get(node, "children"), world, c)
+
+
+#: Grouping nodes (role "grouping") that place or choose their children otherwise than
+#: Group (:func:`_children`): (node, world, c) → (frame of the children, children drawn).
+#: Those with role "transform" (Transform's fields and matrix) are moved first.
+_GROUPS = {"Billboard": _billboard, "HAnimHumanoid": _humanoid, "Switch": _switch,
+           "LOD": _lod}
 
 
 def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[str, ...],
            c: _Collect, in_inline: bool, clips: tuple[int, ...] = (), fog: int = -1):
-    name = node.type_name
     get = lambda f: c.values.get(node, f)  # noqa: E731
     roles = node.type.roles
     if "visible" in node.values and not get("visible"):
@@ -124,23 +120,10 @@ def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[s
         return
     if "grouping" not in roles:
         return
-    if name in _TRANSFORMS:
+    if "transform" in roles:
         world = world @ tf.transform_matrix(get("translation"), get("rotation"), get("scale"),
                                             get("scaleOrientation"), get("center"))
-    elif name == "Billboard":
-        c.view_dependent = True
-        if c.viewer is not None:
-            world = world @ tf.linear(_billboard_rotation(world, get("axisOfRotation"),
-                                                          c.viewer))
-    # A humanoid draws its skeleton and its skin; joints, segments and sites are
-    # lists of nodes inside the skeleton (USE), not drawn again.
-    children = get("skeleton") + get("skin") if name == "HAnimHumanoid" else get("children")
-    if name == "Switch":
-        choice = get("whichChoice")
-        children = (children[choice],) if 0 <= choice < len(children) else ()
-    elif name == "LOD":
-        c.view_dependent = True
-        children = _lod_level(node, children, world, c)
+    world, children = _GROUPS.get(node.type_name, _children)(node, world, c)
     # Lights of this group: global ones light everything, others this group only.
     local = list(scoped)
     for child in children:
@@ -624,9 +607,7 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
     is_global = [g for _, g in c.lights]
     if headlight:
         # X3D-NOTES 1.4: a global DirectionalLight along the view direction (no shadows).
-        lights.append(Light("directional", np.ones(3), 1.0, 0.0, np.zeros(3), camera.forward,
-                            np.array([1.0, 0.0, 0.0]), math.inf, 0.0, 0.0, np.eye(4), False,
-                            "headlight"))
+        lights.append(_headlight(camera.forward))
         is_global.append(True)
 
     instances, local_meshes, rows, uv_matrices = [], [], [], []

@@ -19,7 +19,8 @@ from x3dtrace.model.nodes import Node
 class Light:
     """One light in world space (X3D-NOTES section 1.4).
 
-    kind : "directional" | "point" | "spot"
+    kind : its LightKind's name (:data:`x3dtrace.frame.lights.LIGHT_KINDS`):
+        "directional" | "point" | "spot"
     color : (3,) float64; intensity, ambient : float
     location : (3,) world; direction : (3,) unit world
     light_from_world : (4, 4) — dL and radius are measured in the light's frame

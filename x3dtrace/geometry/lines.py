@@ -30,7 +30,7 @@ import numpy as np
 from x3dtrace.geometry import geometry2d as g2
 from x3dtrace.model.errors import GeometryError
 
-__all__ = ["LINE_NODES", "LineMesh", "indexed_line_set", "line_mesh", "line_set", "point_set",
+__all__ = ["LINE_BUILDERS", "LINE_NODES", "LineMesh", "indexed_line_set", "line_mesh", "line_set", "point_set",
            "polyline2d"]
 
 
@@ -205,16 +205,75 @@ def polyline2d(points, closed: bool = False) -> LineMesh:
 
 
 # -- nodes ---------------------------------------------------------------------------
-#: Node types :func:`line_mesh` draws (Disk2D only with innerRadius = outerRadius).
-LINE_NODES = ("IndexedLineSet", "LineSet", "PointSet", "Arc2D", "Circle2D", "Polyline2D",
-              "Polypoint2D", "Disk2D")
-
-
 def _child(node, values, field, child_field):
     child = values.get(node, field)
     if child is None:
         return None
     return np.asarray(values.get(child, child_field), dtype=np.float64)
+
+
+def _radius(node, values) -> float:
+    radius = float(values.get(node, "radius"))
+    if not radius > 0:
+        raise GeometryError("radius", f"must be > 0, got {radius:g}")
+    return radius
+
+
+def _coord_points(node, values):
+    points = _child(node, values, "coord", "point")
+    return np.zeros((0, 3)) if points is None else points
+
+
+def _disk2d(node, values, segments):
+    inner, outer = float(values.get(node, "innerRadius")), float(values.get(node, "outerRadius"))
+    if not (inner == outer and outer > 0):
+        return None
+    return polyline2d(g2.arc_points(outer, 0.0, 0.0, segments))
+
+
+def _circle2d(node, values, segments):
+    return polyline2d(g2.arc_points(_radius(node, values), 0.0, 0.0, segments))
+
+
+def _arc2d(node, values, segments):
+    return polyline2d(g2.arc_points(_radius(node, values), values.get(node, "startAngle"),
+                                    values.get(node, "endAngle"), segments))
+
+
+def _point_set(node, values, segments):
+    return point_set(_coord_points(node, values), _child(node, values, "color", "color"))
+
+
+def _line_set(node, values, segments):
+    return line_set(_coord_points(node, values), values.get(node, "vertexCount"),
+                    _child(node, values, "color", "color"))
+
+
+def _indexed_line_set(node, values, segments):
+    get = values.get
+    return indexed_line_set(_coord_points(node, values), get(node, "coordIndex"),
+                            _child(node, values, "color", "color"), get(node, "colorIndex"),
+                            bool(get(node, "colorPerVertex")))
+
+
+#: The one place a line or point geometry node type (roles "geometry" and "lines" in
+#: :mod:`x3dtrace.model.nodes`) finds its builder: (node, values, segments) →
+#: LineMesh, or None when the node draws no lines (a Disk2D is a circle line only
+#: with innerRadius = outerRadius; otherwise it is a filled mesh of
+#: :mod:`x3dtrace.geometry.tessellate`).
+LINE_BUILDERS = {
+    "IndexedLineSet": _indexed_line_set,
+    "LineSet": _line_set,
+    "PointSet": _point_set,
+    "Arc2D": _arc2d,
+    "Circle2D": _circle2d,
+    "Polyline2D": lambda node, values, segments: polyline2d(values.get(node, "lineSegments")),
+    "Polypoint2D": lambda node, values, segments: point_set(
+        _points3(values.get(node, "point"), "point")),
+    "Disk2D": _disk2d,
+}
+#: Node types :func:`line_mesh` draws (Disk2D only with innerRadius = outerRadius).
+LINE_NODES = tuple(LINE_BUILDERS)
 
 
 def line_mesh(node, values, segments: int = g2.DEFAULT_SEGMENTS) -> LineMesh | None:
@@ -223,36 +282,5 @@ def line_mesh(node, values, segments: int = g2.DEFAULT_SEGMENTS) -> LineMesh | N
 
     Raises GeometryError (field named) for bad data; the caller adds the location.
     """
-    name = node.type_name
-    get = values.get
-    if name == "Disk2D":
-        inner, outer = float(get(node, "innerRadius")), float(get(node, "outerRadius"))
-        if not (inner == outer and outer > 0):
-            return None
-        return polyline2d(g2.arc_points(outer, 0.0, 0.0, segments))
-    if name == "Circle2D":
-        radius = float(get(node, "radius"))
-        if not radius > 0:
-            raise GeometryError("radius", f"must be > 0, got {radius:g}")
-        return polyline2d(g2.arc_points(radius, 0.0, 0.0, segments))
-    if name == "Arc2D":
-        radius = float(get(node, "radius"))
-        if not radius > 0:
-            raise GeometryError("radius", f"must be > 0, got {radius:g}")
-        return polyline2d(g2.arc_points(radius, get(node, "startAngle"), get(node, "endAngle"),
-                                        segments))
-    if name == "Polyline2D":
-        return polyline2d(get(node, "lineSegments"))
-    if name == "Polypoint2D":
-        return point_set(_points3(get(node, "point"), "point"))
-    if name not in ("IndexedLineSet", "LineSet", "PointSet"):
-        return None
-    points = _child(node, values, "coord", "point")
-    points = np.zeros((0, 3)) if points is None else points
-    colors = _child(node, values, "color", "color")
-    if name == "PointSet":
-        return point_set(points, colors)
-    if name == "LineSet":
-        return line_set(points, get(node, "vertexCount"), colors)
-    return indexed_line_set(points, get(node, "coordIndex"), colors, get(node, "colorIndex"),
-                            bool(get(node, "colorPerVertex")))
+    builder = LINE_BUILDERS.get(node.type_name)
+    return None if builder is None else builder(node, values, segments)

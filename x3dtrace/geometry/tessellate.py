@@ -6,6 +6,8 @@ section 2; +Y is the axis, as in X3D, so no axis conversion is needed).
 Mesh nodes (IndexedFaceSet, triangle sets, strips, fans) are delegated to
 :mod:`x3dtrace.geometry.meshes` with their fields read through the frame's values.
 
+Every geometry node type finds its builder in one table, :data:`BUILDERS` (line and
+point geometry: :data:`x3dtrace.geometry.lines.LINE_BUILDERS`).
 How finely a curved primitive is cut is the caller's choice (``segments``);
 :func:`segments_for_radius` picks it from the primitive's size on screen.
 """
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -234,17 +237,22 @@ def cone(bottom_radius, height, segments, side=True, bottom=True, solid=True):
 
 
 # -- dispatch --------------------------------------------------------------------
-CURVED = {"Sphere", "Cone", "Cylinder"}
+@dataclasses.dataclass(frozen=True)
+class Builder:
+    """How one geometry node type becomes a :class:`LocalMesh` (see :data:`BUILDERS`).
+
+    build(node, values, segments) -> LocalMesh; may raise GeometryError (field named)
+    radius(node, values) -> float : a curved primitive's largest radius, from which
+        ``segments`` is chosen; None for nodes that do not use ``segments``
+    """
+
+    build: Callable
+    radius: Callable | None = None
 
 
 def curved_radius(node, values) -> float:
     """The largest radius of a curved primitive (for choosing ``segments``)."""
-    name = node.type_name
-    if name == "Sphere":
-        return float(values.get(node, "radius"))
-    if name == "Cone":
-        return max(float(values.get(node, "bottomRadius")), float(values.get(node, "height")) / 2)
-    return max(float(values.get(node, "radius")), float(values.get(node, "height")) / 2)
+    return BUILDERS[node.type_name].radius(node, values)
 
 
 def _positive(node, values, field):
@@ -257,25 +265,13 @@ def _positive(node, values, field):
 
 
 def tessellate(node, values, segments: int) -> LocalMesh:
-    """The :class:`LocalMesh` of geometry ``node`` with field values ``values``."""
-    name = node.type_name
-    get = values.get
-    if name == "Box":
-        return box(_positive(node, values, "size"), get(node, "solid"))
-    if name == "Sphere":
-        return sphere(_positive(node, values, "radius"), segments, get(node, "solid"))
-    if name == "Cylinder":
-        return cylinder(_positive(node, values, "radius"), _positive(node, values, "height"),
-                        segments, get(node, "side"), get(node, "top"), get(node, "bottom"),
-                        get(node, "solid"))
-    if name == "Cone":
-        return cone(_positive(node, values, "bottomRadius"), _positive(node, values, "height"),
-                    segments, get(node, "side"), get(node, "bottom"), get(node, "solid"))
-    builder = _MESH_BUILDERS.get(name)
+    """The :class:`LocalMesh` of geometry ``node`` with field values ``values`` (None for
+    a node type without a builder)."""
+    builder = BUILDERS.get(node.type_name)
     if builder is None:
         return None
     try:
-        mesh = builder(node, values)
+        mesh = builder.build(node, values, segments)
     except GeometryError as exc:
         raise X3DError(exc.reason, node.loc, node.label(), exc.field) from None
     if mesh.texcoords is None and mesh.n_triangles:
@@ -284,6 +280,39 @@ def tessellate(node, values, segments: int) -> LocalMesh:
         uv = meshes.bbox_texcoords(mesh.positions)[mesh.triangles]
         mesh = dataclasses.replace(mesh, texcoords=uv)
     return mesh
+
+
+def _box(node, values, segments):
+    return box(_positive(node, values, "size"), values.get(node, "solid"))
+
+
+def _sphere(node, values, segments):
+    return sphere(_positive(node, values, "radius"), segments, values.get(node, "solid"))
+
+
+def _cylinder(node, values, segments):
+    get = values.get
+    return cylinder(_positive(node, values, "radius"), _positive(node, values, "height"),
+                    segments, get(node, "side"), get(node, "top"), get(node, "bottom"),
+                    get(node, "solid"))
+
+
+def _cone(node, values, segments):
+    get = values.get
+    return cone(_positive(node, values, "bottomRadius"), _positive(node, values, "height"),
+                segments, get(node, "side"), get(node, "bottom"), get(node, "solid"))
+
+
+def _sphere_radius(node, values) -> float:
+    return float(values.get(node, "radius"))
+
+
+def _cone_radius(node, values) -> float:
+    return max(float(values.get(node, "bottomRadius")), float(values.get(node, "height")) / 2)
+
+
+def _cylinder_radius(node, values) -> float:
+    return max(float(values.get(node, "radius")), float(values.get(node, "height")) / 2)
 
 
 def _child_array(node, values, field, child_field):
@@ -364,19 +393,6 @@ def _indexed(fn):
                                    **_common(node, values))
 
 
-_MESH_BUILDERS = {
-    "IndexedFaceSet": _ifs,
-    "TriangleSet": lambda n, v: meshes.triangle_set(_points(n, v), **_common(n, v)),
-    "IndexedTriangleSet": _indexed(meshes.indexed_triangle_set),
-    "TriangleStripSet": lambda n, v: meshes.triangle_strip_set(
-        _points(n, v), np.asarray(v.get(n, "stripCount")), **_common(n, v)),
-    "IndexedTriangleStripSet": _indexed(meshes.indexed_triangle_strip_set),
-    "TriangleFanSet": lambda n, v: meshes.triangle_fan_set(
-        _points(n, v), np.asarray(v.get(n, "fanCount")), **_common(n, v)),
-    "IndexedTriangleFanSet": _indexed(meshes.indexed_triangle_fan_set),
-}
-
-
 # -- issue 8 geometry: dispatch helpers (the builders live in their own modules) --------
 def _font_style(node, values) -> dict:
     """FontStyle fields of a Text node as keyword arguments of :func:`text.text_mesh`."""
@@ -445,12 +461,35 @@ def _geometry2d(name):
     return lambda node, values: builders[name](node, values.get)
 
 
-_MESH_BUILDERS.update({
-    "Text": _text,
-    "Extrusion": _extrusion,
-    "ElevationGrid": _elevation_grid,
-    "QuadSet": _quad_set,
-    "IndexedQuadSet": _indexed_quad_set,
-    **{name: _geometry2d(name) for name in ("ArcClose2D", "Disk2D", "Rectangle2D",
-                                            "TriangleSet2D")},
-})
+def _fixed(build):
+    """A :class:`Builder` for a node whose mesh does not depend on ``segments``."""
+    return Builder(lambda node, values, segments: build(node, values))
+
+
+#: The one place a geometry node type (role "geometry" in :mod:`x3dtrace.model.nodes`)
+#: finds its mesh builder; line and point geometry is in :data:`x3dtrace.geometry.lines.
+#: LINE_BUILDERS` instead.
+BUILDERS: dict[str, Builder] = {
+    "Box": Builder(_box),
+    "Sphere": Builder(_sphere, _sphere_radius),
+    "Cylinder": Builder(_cylinder, _cylinder_radius),
+    "Cone": Builder(_cone, _cone_radius),
+    "IndexedFaceSet": _fixed(_ifs),
+    "TriangleSet": _fixed(lambda n, v: meshes.triangle_set(_points(n, v), **_common(n, v))),
+    "IndexedTriangleSet": _fixed(_indexed(meshes.indexed_triangle_set)),
+    "TriangleStripSet": _fixed(lambda n, v: meshes.triangle_strip_set(
+        _points(n, v), np.asarray(v.get(n, "stripCount")), **_common(n, v))),
+    "IndexedTriangleStripSet": _fixed(_indexed(meshes.indexed_triangle_strip_set)),
+    "TriangleFanSet": _fixed(lambda n, v: meshes.triangle_fan_set(
+        _points(n, v), np.asarray(v.get(n, "fanCount")), **_common(n, v))),
+    "IndexedTriangleFanSet": _fixed(_indexed(meshes.indexed_triangle_fan_set)),
+    "Text": _fixed(_text),
+    "Extrusion": _fixed(_extrusion),
+    "ElevationGrid": _fixed(_elevation_grid),
+    "QuadSet": _fixed(_quad_set),
+    "IndexedQuadSet": _fixed(_indexed_quad_set),
+    **{name: _fixed(_geometry2d(name)) for name in ("ArcClose2D", "Disk2D", "Rectangle2D",
+                                                    "TriangleSet2D")},
+}
+#: Curved primitives: their ``segments`` are chosen from their size on screen.
+CURVED = frozenset(name for name, builder in BUILDERS.items() if builder.radius is not None)

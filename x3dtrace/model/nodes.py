@@ -59,7 +59,7 @@ class NodeType:
     name: str
     fields: dict[str, FieldSpec]
     container_field: str
-    roles: frozenset[str]       # e.g. {"geometry"}, {"light"}, {"grouping"}
+    roles: frozenset[str]       # e.g. {"geometry"}, {"light"}, {"grouping"}; see ROLES
     supported: bool = True      # False: accepted and ignored (documented in the README)
 
     def field(self, name: str) -> FieldSpec | None:
@@ -82,8 +82,33 @@ _CHILDREN = [f(F.MFNode, "children"), f(F.MFNode, "addChildren", access=N),
              f(F.MFNode, "removeChildren", access=N)]
 
 
+#: The roles a node type can declare, and what acts on them: each stage finds a node
+#: type's behaviour from its roles and one registry lookup, not from its name.
+ROLES = {
+    "grouping": "its children are traversed (frame/flatten.py; _GROUPS for special rules)",
+    "transform": "Transform's fields place its children (frame/flatten.py)",
+    "inline": "its children come from another file (load/loader.py)",
+    "shape": "a Shape: appearance and geometry (frame/flatten.py)",
+    "geometry": "a builder in geometry/tessellate.py BUILDERS (or lines.py, with 'lines')",
+    "lines": "line or point geometry: geometry/lines.py LINE_BUILDERS, drawn as an overlay",
+    "light": "a LightKind in frame/lights.py LIGHT_KINDS",
+    "material": "a Shape's material (frame/appearance.py)",
+    "texture": "a texture node (frame/appearance.py)",
+    "viewpoint": "a bindable viewpoint (frame/flatten.py)",
+    "navigation": "a bindable NavigationInfo (frame/flatten.py)",
+    "background": "a bindable background (frame/flatten.py)",
+    "fog": "a bindable Fog (frame/flatten.py)",
+    "sensor": "a sensor (those driven by a user are accepted and ignored)",
+    "timesensor": "evaluated in closed form (animation/timesensor.py, events.py)",
+    "interpolator": "an event utility driven by events (animation/events.py)",
+    "script": "declares its own fields (load/script_decl.py, animation/script.py)",
+}
+
+
 def declare(name, container, fields_, roles=(), supported=True, base=None):
     """Register a node type; ``base`` lists shared field groups already in ``fields_``."""
+    if not set(roles) <= ROLES.keys():
+        raise ValueError(f"{name}: unknown roles {sorted(set(roles) - ROLES.keys())}")
     specs = {}
     for spec in itertools.chain(_METADATA, fields_):
         specs[spec.name] = spec
@@ -102,7 +127,7 @@ declare("StaticGroup", "children", _BBOX + [f(F.MFNode, "children", access=I)], 
 declare("Transform", "children", _BBOX + _CHILDREN + [
     f(F.SFVec3f, "center", (0, 0, 0)), f(F.SFRotation, "rotation", (0, 0, 1, 0)),
     f(F.SFVec3f, "scale", (1, 1, 1)), f(F.SFRotation, "scaleOrientation", (0, 0, 1, 0)),
-    f(F.SFVec3f, "translation", (0, 0, 0))], roles={"grouping"})
+    f(F.SFVec3f, "translation", (0, 0, 0))], roles={"grouping", "transform"})
 declare("ClipPlane", "children", [f(F.SFBool, "enabled", True),
                                   f(F.SFVec4f, "plane", (0, 1, 0, 0))])
 declare("Switch", "children", _BBOX + _CHILDREN + [f(F.SFInt32, "whichChoice", -1)],
@@ -488,18 +513,19 @@ declare("HAnimHumanoid", "children", _BBOX + _HANIM_TRANSFORM + [
     f(F.SFString, "skeletalConfiguration", "BASIC"), f(F.MFNode, "skeleton"),
     f(F.MFNode, "skin"), f(F.SFNode, "skinBindingCoords"), f(F.SFNode, "skinBindingNormals"),
     f(F.SFNode, "skinCoord"), f(F.SFNode, "skinNormal"), f(F.SFString, "version", "2.0"),
-    f(F.MFNode, "viewpoints")], roles={"grouping"})
+    f(F.MFNode, "viewpoints")], roles={"grouping", "transform"})
 declare("HAnimJoint", "children", _BBOX + _CHILDREN + _HANIM_TRANSFORM + [
     f(F.MFNode, "displacers"), f(F.SFRotation, "limitOrientation", (0, 0, 1, 0)),
     f(F.MFFloat, "llimit", ()), f(F.MFInt32, "skinCoordIndex", ()),
     f(F.MFFloat, "skinCoordWeight", ()), f(F.MFFloat, "stiffness", (0, 0, 0)),
-    f(F.MFFloat, "ulimit", ())], roles={"grouping"})
+    f(F.MFFloat, "ulimit", ())], roles={"grouping", "transform"})
 declare("HAnimSegment", "children", _BBOX + _CHILDREN + [
     f(F.SFVec3f, "centerOfMass", (0, 0, 0)), f(F.SFNode, "coord"),
     f(F.SFString, "description", ""), f(F.MFNode, "displacers"), f(F.SFFloat, "mass", 0.0),
     f(F.MFFloat, "momentsOfInertia", (0,) * 9), f(F.SFString, "name", "")],
     roles={"grouping"})
-declare("HAnimSite", "children", _BBOX + _CHILDREN + _HANIM_TRANSFORM, roles={"grouping"})
+declare("HAnimSite", "children", _BBOX + _CHILDREN + _HANIM_TRANSFORM,
+        roles={"grouping", "transform"})
 declare("HAnimDisplacer", "displacers", [
     f(F.MFInt32, "coordIndex", (), I), f(F.SFString, "description", ""),
     f(F.MFVec3f, "displacements", ()), f(F.SFString, "name", ""), f(F.SFFloat, "weight", 0.0)])
@@ -641,6 +667,12 @@ class SceneGraph:
     take part in events: a prototype body's nodes after its first (ISO/IEC
     19775-1 4.4.4.2), e.g. its TimeSensor and interpolators.  :meth:`walk`
     visits them; rendering, which starts from ``roots``, does not.
+
+    ``files`` records every file loading read, as the loader opened it: one
+    :class:`~x3dtrace.model.urls.FileRead` (resolved path, the URL naming it, where)
+    per file and URL: the scene file, Inline and ExternProto files, Script ``.js``
+    files.  Texture images are read later, by rendering
+    (:meth:`x3dtrace.scene.Scene.files` lists both).
     """
 
     path: str
@@ -649,6 +681,7 @@ class SceneGraph:
     defs: dict[str, Node]
     routes: tuple[Route, ...]
     unrendered: tuple[Node, ...] = ()
+    files: tuple = ()
 
     def node(self, def_name: str) -> Node:
         return self.defs[def_name]

@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from x3dtrace.frame.lights import toward_light
 from x3dtrace.frame.types import FrameScene
 from x3dtrace.shading.background import background_color
 from x3dtrace.shading.equation import apply_fog, shade, shade_physical_into
@@ -58,17 +59,6 @@ def offset_distance(points: np.ndarray, eye: np.ndarray) -> np.ndarray:
     ``OFFSET·|P − eye|∞`` — relative to the distance from the camera, where the
     float32 geometry is centred, with no absolute floor (scale-free)."""
     return OFFSET * np.maximum(np.abs(points - eye).max(axis=1), 1e-30)
-
-
-def toward_light(light, origins: np.ndarray):
-    """Unit directions (m, 3) from ``origins`` to ``light`` and the distance to it
-    (m,) float64: inf for a DirectionalLight."""
-    if light.kind == "directional":
-        directions = np.ascontiguousarray(np.broadcast_to(-light.direction, origins.shape))
-        return directions, np.full(len(origins), np.inf)
-    vec = light.location - origins
-    distance = np.linalg.norm(vec, axis=1)
-    return vec / np.maximum(distance, 1e-300)[:, None], distance
 
 
 def _beyond(points, ng, d, eye):

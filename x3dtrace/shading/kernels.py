@@ -17,16 +17,19 @@ import math
 import numpy as np
 from numba import njit
 
+from x3dtrace.frame.lights import LIGHT_KINDS, kind_of
 from x3dtrace.frame.types import FrameScene
 
-_KIND = {"directional": 0, "point": 1, "spot": 2}
+#: Kernel ids the light loop branches on (each light kind's ``kernel_id``).
+_DIRECTIONAL = LIGHT_KINDS["DirectionalLight"].kernel_id
+_SPOT = LIGHT_KINDS["SpotLight"].kernel_id
 
 
 @dataclasses.dataclass(frozen=True)
 class ShadingTables:
     """Everything the kernel reads, as contiguous arrays (built once per frame).
 
-    Lights: kind (L,) int64 (0 directional, 1 point, 2 spot), color (L, 3),
+    Lights: kind (L,) int64 (each light's ``LightKind.kernel_id``), color (L, 3),
     intensity, ambient, radius, beam, cutoff (L,), location and direction
     (L, 3) world, attenuation (L, 3), location_local (L, 3) and from_world
     (L, 4, 4) for distances in the light's frame; scope (S, L) bool.
@@ -57,7 +60,7 @@ class ShadingTables:
         local = np.einsum("lij,lj->li", from_world[:, :3, :3], location) + from_world[:, :3, 3] \
             if n else np.zeros((0, 3))
         return ShadingTables(
-            np.array([_KIND[li.kind] for li in lights], np.int64), f(lambda li: li.color, (n, 3)),
+            np.array([kind_of(li).kernel_id for li in lights], np.int64), f(lambda li: li.color, (n, 3)),
             f(lambda li: li.intensity, (n,)), f(lambda li: li.ambient, (n,)), location,
             f(lambda li: li.direction, (n, 3)), f(lambda li: li.attenuation, (n, 3)),
             f(lambda li: li.radius, (n,)), f(lambda li: li.beam_width, (n,)),
@@ -164,7 +167,7 @@ def _light_sum(s, nx, ny, nz, vx, vy, vz, px, py, pz, odr, odg, odb, osr, osg, o
     for j in range(lk.shape[0]):
         on = scope[s, j]
         factor = 1.0
-        if lk[j] == 0:
+        if lk[j] == _DIRECTIONAL:
             lx, ly, lz = -lf[j, _DIRECTION], -lf[j, _DIRECTION + 1], -lf[j, _DIRECTION + 2]
         else:
             lx = lf[j, _LOCATION] - px
@@ -173,7 +176,7 @@ def _light_sum(s, nx, ny, nz, vx, vy, vz, px, py, pz, odr, odg, odb, osr, osg, o
             l_len = math.sqrt(lx * lx + ly * ly + lz * lz)
             if l_len > 0.0:
                 lx, ly, lz = lx / l_len, ly / l_len, lz / l_len
-            elif lk[j] == 2:
+            elif lk[j] == _SPOT:
                 lx, ly, lz = -lf[j, _DIRECTION], -lf[j, _DIRECTION + 1], -lf[j, _DIRECTION + 2]
             else:
                 lx, ly, lz = 0.0, 0.0, 1.0
@@ -185,7 +188,7 @@ def _light_sum(s, nx, ny, nz, vx, vy, vz, px, py, pz, odr, odg, odb, osr, osg, o
             dl = math.sqrt(qx * qx + qy * qy + qz * qz)
             on = on & (not dl > lf[j, _RADIUS])
             factor = 1.0 / max(lf[j, _ATTEN] + lf[j, _ATTEN + 1] * dl + lf[j, _ATTEN + 2] * dl * dl, 1.0)
-            if lk[j] == 2:
+            if lk[j] == _SPOT:
                 c = -(lx * lf[j, _DIRECTION] + ly * lf[j, _DIRECTION + 1] + lz * lf[j, _DIRECTION + 2])
                 angle = math.acos(min(1.0, max(-1.0, c)))
                 on = on & (not angle >= lf[j, _CUTOFF])
