@@ -1,66 +1,144 @@
 """How to render: :class:`RenderOptions`, the one declaration of every render option.
 
-The CLI's flags, the flatten stage's options and the cluster's option digest are
-derived from these fields.
+Each field is declared with :func:`option`, whose metadata says everything else
+needs to know about it, so adding an option touches this file and the code that
+reads it:
+
+* the CLI flags of every command that renders a scene are generated from the
+  fields with ``cli`` metadata (:func:`x3dtrace.commands.options.add_render_options`):
+  spelling (:func:`flag_of`), parser (``type``; bools are switches), ``choices``,
+  ``help`` and the default;
+* :meth:`RenderOptions.flatten_options` passes on the fields :class:`FlattenOptions`
+  has by the same name;
+* :meth:`RenderOptions.pixel_options` is every field that can change a pixel (not
+  ``pixels=False``): the cluster's task keys hash it (:func:`x3dtrace.output.cluster.options_digest`);
+* ``choices`` are checked when a RenderOptions is made.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from x3dtrace.frame.types import DEFAULT_TOLERANCE_PX, FlattenOptions
 from x3dtrace.model.errors import X3DError
+from x3dtrace.textures.texture import FILTERS
+
+
+# -- parsers of option values (argparse ``type``s) ----------------------------------------------
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
+    return value
+
+
+def size(text: str) -> tuple[int, int]:
+    """``WIDTHxHEIGHT`` → (width, height)."""
+    try:
+        w, h = text.lower().split("x")
+        return int(w), int(h)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"size must be WIDTHxHEIGHT, e.g. 640x480, not {text!r}") from None
+
+
+# -- declaring an option ----------------------------------------------------------------------
+def option(default: Any, help: str, *, choices: Sequence[str] | None = None,
+           type: Callable[[str], Any] | None = None, cli: bool = True, pixels: bool = True,
+           flag: str | None = None) -> Any:
+    """A :class:`RenderOptions` field and what the rest of x3dtrace derives from it.
+
+    help : what it does (the CLI flag's help; ``%(default)s`` is the flag's default,
+        so no literal ``%``); choices : the values a string may take (checked when a
+        RenderOptions is made, and the flag's choices); type : the parser of the
+        flag's text, e.g. ``int``, :func:`positive_int`, :func:`size` (WxH); None for
+        text, and bools are switches (``--x``, or ``--x/--no-x`` when the default is
+        True); cli : has a flag on every command that renders a scene; pixels : can
+        change a pixel (False: speed only, left out of cache keys); flag : the flag's
+        spelling (None: ``--`` and the name with ``-`` for ``_``).
+    """
+    return dataclasses.field(default=default, metadata={
+        "help": help, "choices": tuple(choices) if choices is not None else None,
+        "type": type, "cli": cli, "pixels": pixels, "flag": flag})
+
+
+def flag_of(field: dataclasses.Field) -> str:
+    """The CLI flag of a field: its ``flag`` metadata, else ``--name-with-dashes``."""
+    return field.metadata.get("flag") or "--" + field.name.replace("_", "-")
+
+
+def cli_fields(options=None) -> tuple[dataclasses.Field, ...]:
+    """The fields of ``options`` (a RenderOptions class; default :class:`RenderOptions`)
+    that have a CLI flag, in declaration order."""
+    return tuple(f for f in dataclasses.fields(options or RenderOptions)
+                 if f.metadata.get("cli", False))
 
 
 @dataclasses.dataclass(frozen=True)
 class RenderOptions:
-    """How to render.
-
-    spp : samples per pixel (1 = one ray through each pixel centre; k² = a k×k grid)
-    viewpoint : DEF name or description of the viewpoint (None: the first bound)
-    tessellation : fixed segments for Sphere/Cone/Cylinder (None: chosen per shape
-        from its size on screen so the silhouette is within ``tolerance_px``)
-    threads : worker threads; tile_rays : rays per tile
-    max_layers : surfaces a ray may pass (culled back faces) before it stops
-    seed_splines : spline interpolators in the course seed's form (no F± factors)
-    straighten_horizon : remove the viewpoint's roll (X_ITE's default behaviour)
-    kernel : "compiled" (numba, :mod:`x3dtrace.shading.kernels`) or "numpy" (the term-by-term
-        reference in :mod:`x3dtrace.shading.equation`); both give the same values
-    flat_normals : face normals instead of interpolated ones (speed/accuracy studies)
-    texture_mode : "modulate" (X3D 4, default) or "replace" (the X3D 3 colour tables)
-    texture_filter : "trilinear" (default) or "xite" (X_ITE's reference renders'
-        filter, for comparisons; it aliases: :mod:`x3dtrace.textures.texture`)
-    shadows : "x3d" (lights with shadows TRUE cast them), "all" or "none"
-    resource_roots : folders texture files may be read from (set by :class:`Scene`)
+    """How to render: the fields' help texts (``option(..., help)``) say what each does;
+    ``spp`` is passed beside the others by :meth:`x3dtrace.Scene.render` and the commands.
     """
 
-    spp: int = 1
-    viewpoint: str | None = None
-    tessellation: int | None = None
-    tolerance_px: float = DEFAULT_TOLERANCE_PX
-    threads: int = 2
-    tile_rays: int = 1 << 16
-    max_layers: int = 16
-    seed_splines: bool = False
-    straighten_horizon: bool = False
-    kernel: str = "compiled"
-    flat_normals: bool = False
-    texture_mode: str = "modulate"
-    texture_filter: str = "trilinear"
-    shadows: str = "x3d"
-    resource_roots: tuple = ()
+    spp: int = option(1, "samples per pixel: 1 = one ray through each pixel centre, k² = a "
+                         "k×k grid (default %(default)s)", type=positive_int)
+    viewpoint: str | None = option(None, "DEF name or description of the viewpoint to use "
+                                         "(default: the first bound)")
+    tessellation: int | None = option(
+        None, "fixed segments around Sphere/Cone/Cylinder (default: chosen from each one's "
+              "size on screen)", type=positive_int)
+    tolerance_px: float = option(DEFAULT_TOLERANCE_PX, "silhouette error target, in pixels, "
+                                 "of the adaptive tessellation", type=float, cli=False)
+    threads: int = option(2, "worker threads per image; the pixels do not depend on it "
+                             "(default %(default)s)", type=positive_int, pixels=False)
+    tile_rays: int = option(1 << 16, "rays per tile (the unit of work of a thread)",
+                            type=positive_int, cli=False, pixels=False)
+    max_layers: int = option(16, "surfaces a ray may pass (culled back faces) before it stops",
+                             type=positive_int, cli=False)
+    seed_splines: bool = option(False, "spline interpolators in the course seed's simplified "
+                                       "form (no F± factors)")
+    straighten_horizon: bool = option(False, "remove the viewpoint's roll, as the X_ITE "
+                                             "browser does")
+    kernel: str = option("compiled", "compiled (numba, x3dtrace.shading.kernels) or numpy (the "
+                                     "term-by-term reference in x3dtrace.shading.equation); "
+                                     "both give the same values",
+                         choices=("compiled", "numpy"), cli=False)
+    flat_normals: bool = option(False, "face normals instead of interpolated ones "
+                                       "(speed/accuracy studies)", cli=False)
+    texture_mode: str = option("modulate", "texture × colour (X3D 4, default) or the X3D 3 "
+                                           "replace tables", choices=("modulate", "replace"))
+    texture_filter: str = option(
+        "trilinear", "trilinear mip-mapping (default) or the filter of X_ITE's reference "
+                     "renders (point-decimated mip levels, GL NEAREST_MIPMAP_LINEAR; it "
+                     "aliases), for comparing with them", choices=FILTERS)
+    shadows: str = option("x3d", "which lights cast ray-traced shadows: those with shadows "
+                                 "TRUE (x3d, default), every light, or none",
+                          choices=("x3d", "all", "none"))
+    resource_roots: tuple = option((), "folders texture files may be read from (set by "
+                                       "Scene from the scene's folder and allow_outside)",
+                                   cli=False)
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            allowed = f.metadata.get("choices")
+            value = getattr(self, f.name)
+            if allowed is not None and value not in allowed:
+                raise X3DError(f"{f.name} must be one of {', '.join(allowed)}, not {value!r}")
 
     def flatten_options(self) -> FlattenOptions:
-        from x3dtrace.textures.texture import FILTERS
-        for name, value, allowed in (("texture_mode", self.texture_mode, ("modulate", "replace")),
-                                     ("texture_filter", self.texture_filter, FILTERS),
-                                     ("shadows", self.shadows, ("x3d", "all", "none")),
-                                     ("kernel", self.kernel, ("compiled", "numpy"))):
-            if value not in allowed:
-                raise X3DError(f"{name} must be one of {', '.join(allowed)}, not {value!r}")
-        return FlattenOptions(self.viewpoint, self.tessellation, self.tolerance_px,
-                              straighten_horizon=self.straighten_horizon,
-                              flat_normals=self.flat_normals,
-                              resource_roots=self.resource_roots,
-                              texture_mode=self.texture_mode,
-                              texture_filter=self.texture_filter, shadows=self.shadows)
+        """The flatten stage's options: every field FlattenOptions has by the same name."""
+        mine = {f.name for f in dataclasses.fields(self)}
+        return FlattenOptions(**{f.name: getattr(self, f.name)
+                                 for f in dataclasses.fields(FlattenOptions) if f.name in mine})
+
+    def pixel_options(self) -> dict:
+        """``{name: value}`` of every field that can change a pixel (all but those declared
+        ``pixels=False``, such as threads): what a cache of rendered images keys on."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.metadata.get("pixels", True)}

@@ -90,8 +90,9 @@ def add_parser(sub) -> None:
     p = sub.add_parser("animate", help="render an animation: frame files, GIF, APNG, WebP, MP4",
                        description="Render frame k at START + k/FPS seconds for "
                                    "k = 0 … ceil(DURATION·FPS) − 1.")
-    add_scene_options(p, spp_default=SPP_DEFAULT)
-    p.set_defaults(threads=None)
+    add_scene_options(p, spp_default=SPP_DEFAULT, overrides={"threads": {
+        "default": None, "help": "worker threads per frame; the pixels do not depend on it "
+                                 "(default 2 with one job, else 1)"}})
     p.add_argument("-o", "--output", required=True,
                    help="frame pattern with %%d, e.g. frames/frame_%%04d.png (numbered from "
                         "0), or one file: .gif, .apng, .webp, .mp4 (needs x3dtrace[video])")

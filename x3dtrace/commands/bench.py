@@ -38,7 +38,8 @@ def run(args) -> int:
 def add_parser(sub) -> None:
     p = sub.add_parser("bench", help="time each stage against a bare embreex cast")
     add_scene_options(p, spp_default=1, size_default=(1024, 1024))
-    p.add_argument("--time", type=float, default=0.0)
-    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--time", type=float, default=0.0, help="seconds after load (default 0)")
+    p.add_argument("--repeats", type=int, default=5,
+                   help="renders to time; the median is reported (default 5)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.set_defaults(func=run)

@@ -1,9 +1,10 @@
 """``x3dtrace compare A B``: how far apart two images are, with an exit status to grade by.
 
     x3dtrace compare A.png B.png [--tolerance N] [--max-fraction F] [--diff heat.png] [--json]
-    x3dtrace compare SCENE.x3d B.png [--time T] [--viewpoint V] [--straighten-horizon] …
+    x3dtrace compare SCENE.x3d B.png [--time T] [--spp N] [--viewpoint V] [--shadows S] …
 
-A scene as A is rendered at B's size with one ray per pixel and compared with
+A scene as A is rendered at B's size (with ``render``'s render flags; --spp
+defaults to 1 ray per pixel) and compared with
 :func:`x3dtrace.diagnostics.compare.compare_scene`, the function behind
 ``tools/compare_refs.py``, so the figures are that tool's.  Exit status: 0 when
 the fraction of pixels whose worst channel differs by more than --tolerance
@@ -16,7 +17,7 @@ import argparse
 import json
 from pathlib import Path
 
-from x3dtrace.commands.options import positive_int
+from x3dtrace.commands.options import add_allow_outside, add_render_options, render_kwargs
 
 
 def _levels(text: str) -> int:
@@ -76,12 +77,11 @@ def run(args) -> int:
 
         scene = load(a_path, allow_outside=args.allow_outside)
         cmp = compare_scene(scene, b_path, time=args.time, tolerance=args.tolerance,
-                            viewpoint=args.viewpoint, tessellation=args.tessellation,
-                            threads=args.threads, straighten_horizon=args.straighten_horizon,
-                            seed_splines=args.seed_splines, texture_filter=args.texture_filter)
+                            spp=args.spp, **render_kwargs(args))
         ours, judged = cmp.rendered, (cmp.flat if args.region == "flat" else cmp.whole)
-        report.update(time=args.time, whole=_errors_dict(cmp.whole), flat=_errors_dict(cmp.flat),
-                      curved=_errors_dict(cmp.curved), coverage_mismatch=cmp.coverage_mismatch)
+        report.update(time=args.time, spp=args.spp, whole=_errors_dict(cmp.whole),
+                      flat=_errors_dict(cmp.flat), curved=_errors_dict(cmp.curved),
+                      coverage_mismatch=cmp.coverage_mismatch)
     else:
         if args.region != "whole":
             raise X3DError("--region flat needs a scene as A (it splits pixels by what the "
@@ -98,7 +98,7 @@ def run(args) -> int:
         print(json.dumps(jsonable(report), allow_nan=False))
         return status
     if scene_mode:
-        print(f"A  {a_path}: rendered at {width}x{height}, spp 1, t = {args.time:g} s")
+        print(f"A  {a_path}: rendered at {width}x{height}, spp {args.spp}, t = {args.time:g} s")
     else:
         print(f"A  {a_path}")
     print(f"B  {b_path}: {width}x{height}")
@@ -121,9 +121,9 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         "compare", help="compare two images, or a scene with an image; exit 1 if too different",
         description="Max and mean absolute error, the fraction of pixels over --tolerance, "
-                    "PSNR. A is a PNG or an X3D scene (rendered at B's size, 1 ray per pixel); "
-                    "B is a PNG. Exit 0 if at most --max-fraction of the pixels differ by more "
-                    "than --tolerance levels, 1 if more, 2 on bad input.")
+                    "PSNR. A is a PNG or an X3D scene (rendered at B's size, --spp rays per "
+                    "pixel, default 1); B is a PNG. Exit 0 if at most --max-fraction of the "
+                    "pixels differ by more than --tolerance levels, 1 if more, 2 on bad input.")
     p.add_argument("a", help="image, or X3D scene (.x3d) to render")
     p.add_argument("b", help="reference image (PNG)")
     p.add_argument("--tolerance", type=_levels, default=2,
@@ -137,16 +137,6 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     g = p.add_argument_group("when A is a scene")
     g.add_argument("--time", type=float, default=0.0, help="seconds after load (default 0)")
-    g.add_argument("--viewpoint", help="DEF name or description of the viewpoint to use")
-    g.add_argument("--straighten-horizon", action="store_true",
-                   help="remove the viewpoint's roll, as the X_ITE browser does")
-    g.add_argument("--tessellation", type=positive_int,
-                   help="fixed segments around Sphere/Cone/Cylinder")
-    g.add_argument("--texture-filter", choices=("trilinear", "xite"), default="trilinear",
-                   help="trilinear (default) or X_ITE's reference filter (it aliases)")
-    g.add_argument("--seed-splines", action="store_true",
-                   help="spline interpolators in the course seed's simplified form")
-    g.add_argument("--allow-outside", action="append", default=[], metavar="DIR",
-                   help="let Inline URLs read files under DIR too")
-    g.add_argument("--threads", type=positive_int, default=2)
+    add_render_options(g, spp_default=1)
+    add_allow_outside(g)
     p.set_defaults(func=run)

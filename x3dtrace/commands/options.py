@@ -1,67 +1,68 @@
-"""Options shared by the commands that render (render, animate, probe, bench)."""
+"""Options shared by the commands that render a scene (render, animate, probe, compare, bench).
+
+The render flags are generated from the :class:`~x3dtrace.options.RenderOptions`
+fields (:func:`add_render_options`), so every such command takes the same set;
+SCENE, --size, --allow-outside and each command's own flags are declared here or
+in the command.
+"""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
+from x3dtrace.options import RenderOptions, cli_fields, flag_of, positive_int, size
 
-def size(text: str) -> tuple[int, int]:
-    try:
-        w, h = text.lower().split("x")
-        return int(w), int(h)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"size must be WIDTHxHEIGHT, e.g. 640x480, not {text!r}") from None
+__all__ = ["add_allow_outside", "add_render_options", "add_scene_options", "load_scene",
+           "positive_int", "render_kwargs", "size"]
 
 
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
-    return value
+def add_render_options(p, spp_default: int = 4, overrides: dict | None = None,
+                       options=None) -> None:
+    """One flag per field of ``options`` with ``cli`` metadata (:func:`x3dtrace.options.option`):
+    its spelling, parser, choices, help and default come from the field.
+
+    p : a parser or argument group; spp_default : this command's --spp default;
+    overrides : ``{field name: add_argument keywords}`` for one command (e.g. animate's
+    threads default); options : the dataclass to read (default :class:`RenderOptions`).
+    """
+    overrides = {"spp": {"default": spp_default}, **(overrides or {})}
+    for f in cli_fields(options or RenderOptions):
+        meta = f.metadata
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        kw = {"dest": f.name, "default": default, "help": meta["help"]}
+        if isinstance(default, bool):
+            kw["action"] = argparse.BooleanOptionalAction if default else "store_true"
+        else:
+            if meta.get("type") is not None:
+                kw["type"] = meta["type"]
+            if meta.get("choices") is not None:
+                kw["choices"] = meta["choices"]
+        kw.update(overrides.get(f.name, {}))
+        p.add_argument(flag_of(f), **kw)
+
+
+def add_allow_outside(p) -> None:
+    p.add_argument("--allow-outside", action="append", default=[], metavar="DIR",
+                   help="let Inline and texture URLs read files under DIR too")
 
 
 def add_scene_options(p: argparse.ArgumentParser, spp_default: int = 4,
-                      size_default=(640, 480)) -> None:
-    """SCENE, --size, --spp, --viewpoint, --tessellation, --threads and the switches."""
+                      size_default=(640, 480), overrides: dict | None = None) -> None:
+    """SCENE, --size, --allow-outside and the render flags (:func:`add_render_options`)."""
     p.add_argument("scene", type=Path, help="X3D file (XML encoding)")
     p.add_argument("--size", type=size, default=size_default,
                    help=f"WIDTHxHEIGHT (default {size_default[0]}x{size_default[1]})")
-    p.add_argument("--spp", type=positive_int, default=spp_default,
-                   help="samples per pixel: 1 = one ray through each pixel centre, k² = a "
-                        f"k×k grid (default {spp_default})")
-    p.add_argument("--viewpoint", help="DEF name or description of the viewpoint to use")
-    p.add_argument("--tessellation", type=positive_int,
-                   help="fixed segments around Sphere/Cone/Cylinder (default: chosen from "
-                        "each one's size on screen)")
-    p.add_argument("--threads", type=positive_int, default=2)
-    p.add_argument("--straighten-horizon", action="store_true",
-                   help="remove the viewpoint's roll, as the X_ITE browser does")
-    p.add_argument("--seed-splines", action="store_true",
-                   help="spline interpolators in the course seed's simplified form")
-    p.add_argument("--allow-outside", action="append", default=[], metavar="DIR",
-                   help="let Inline and texture URLs read files under DIR too")
-    p.add_argument("--shadows", choices=("x3d", "all", "none"), default="x3d",
-                   help="which lights cast ray-traced shadows: those with shadows TRUE "
-                        "(x3d, default), every light, or none")
-    p.add_argument("--texture-mode", choices=("modulate", "replace"), default="modulate",
-                   help="texture × colour (X3D 4, default) or the X3D 3 replace tables")
-    p.add_argument("--texture-filter", choices=("trilinear", "xite"), default="trilinear",
-                   help="trilinear mip-mapping (default) or the filter of X_ITE's reference "
-                        "renders (point-decimated mip levels, GL NEAREST_MIPMAP_LINEAR; it "
-                        "aliases), for comparing with them")
+    add_render_options(p, spp_default, overrides)
+    add_allow_outside(p)
 
 
-def render_kwargs(args) -> dict:
-    """RenderOptions keywords from the parsed shared options."""
-    return dict(viewpoint=args.viewpoint, tessellation=args.tessellation, threads=args.threads,
-                straighten_horizon=args.straighten_horizon, seed_splines=args.seed_splines,
-                shadows=args.shadows, texture_mode=args.texture_mode,
-                texture_filter=args.texture_filter)
+def render_kwargs(args, options=None) -> dict:
+    """RenderOptions keywords from the parsed render flags, less spp (which the commands
+    pass on their own)."""
+    return {f.name: getattr(args, f.name) for f in cli_fields(options or RenderOptions)
+            if f.name != "spp"}
 
 
 def load_scene(args):

@@ -13,12 +13,12 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
+from PIL import UnidentifiedImageError
 
 from x3dtrace.diagnostics import metrics
 from x3dtrace.geometry.tessellate import CURVED
 from x3dtrace.model.errors import FileLoc, X3DError
-from x3dtrace.output.image import atomic_write, load_png, to_8bit
+from x3dtrace.output.image import load_png, to_8bit, write_image
 from x3dtrace.render import background_image
 from x3dtrace.scene import Scene
 
@@ -34,10 +34,12 @@ class SceneComparison:
 
 
 def compare_scene(scene: Scene, reference_path, time: float = 0.0, tolerance: int = 2,
-                  **options) -> SceneComparison:
+                  spp: int = 1, **options) -> SceneComparison:
+    """Render ``scene`` at the reference's size (``spp`` and ``options``: RenderOptions
+    keywords) and split the errors as the module docstring says."""
     ref = load_png(reference_path)
     h, w = ref.shape[:2]
-    result = scene.render_result(w, h, spp=1, time=time, **options)
+    result = scene.render_result(w, h, spp=spp, time=time, **options)
     ours = to_8bit(result.color)
     background = to_8bit(background_image(result.frame, w, h))
     ref_covered = metrics.covered(ref, background)
@@ -90,5 +92,4 @@ def compare_png_files(a_path, b_path, tolerance: int = 2) -> metrics.ImageErrors
 def write_heatmap(a: np.ndarray, b: np.ndarray, path, scale: float = 8.0) -> None:
     """Write :func:`metrics.diff_heatmap` of two (h, w, 3) uint8 images as a PNG
     (atomically: a temporary name, then renamed)."""
-    heat = metrics.diff_heatmap(a, b, scale)
-    atomic_write(path, lambda tmp: Image.fromarray(heat, "RGB").save(tmp, format="PNG"))
+    write_image(path, metrics.diff_heatmap(a, b, scale), ".png")
