@@ -36,16 +36,15 @@ mask is False.
 from __future__ import annotations
 
 import dataclasses
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
 
 from x3dtrace.diagnostics.probe import FrameSetup, cast_rows, eye_distance, hit_normals, prepare
 from x3dtrace.frame.types import FrameScene
 from x3dtrace.model.errors import X3DError
-from x3dtrace.output.image import atomic_write, to_8bit
+from x3dtrace.output.image import atomic_write, to_8bit, write_image
+from x3dtrace.render import run_tiles, tile_bounds
 
 KINDS = ("color", "normal", "depth", "position", "id", "uv")
 #: Passes whose values cannot mark "no value" themselves: they get a mask file.
@@ -137,11 +136,7 @@ def render_passes(scene, width: int, height: int, time: float = 0.0, color: bool
             uv[idx[ok]] = st[ok]
             uv_valid[idx[ok]] = True
 
-    rows_per_tile = max(1, setup.options.tile_rays // width)
-    bounds = list(range(0, height, rows_per_tile)) + [height]
-    with ThreadPoolExecutor(max(1, setup.options.threads)) as pool:
-        for future in [pool.submit(tile, a, b) for a, b in zip(bounds[:-1], bounds[1:])]:
-            future.result()
+    run_tiles(tile, tile_bounds(width, height, 1, setup.options.tile_rays), setup.options.threads)
     image = None
     if color:
         image = scene.render_result(width, height, time=time, **options).color
@@ -231,9 +226,7 @@ def save_arrays(kind: str, values: np.ndarray, mask: np.ndarray | None, png_path
     position and uv, FILE.mask.npy; return the paths.  Each file is written whole
     under a temporary name, then renamed."""
     paths = pass_paths(png_path, kind)
-    picture = visualise(kind, values, mask)
-    mode = "RGBA" if picture.shape[-1] == 4 else "RGB"
-    atomic_write(paths[0], lambda tmp: Image.fromarray(picture, mode).save(tmp, format="PNG"))
+    write_image(paths[0], visualise(kind, values, mask), ".png")
     _save_npy(paths[1], values)
     if kind in MASKED:
         _save_npy(paths[2], mask if mask is not None else np.ones(values.shape[:2], bool))

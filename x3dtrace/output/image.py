@@ -1,19 +1,37 @@
-"""Image output: 8-bit quantisation and PNG files written atomically.
+"""Image output: 8-bit quantisation and the one encoder of each image format.
 
 8-bit value = round(clamp(I, 0, 1)·255) (X3D-NOTES, project decisions).  A
 file is written to a temporary name in the target folder and renamed over
 the target only when complete, so an interrupted write never leaves a
 partial image and an existing file is replaced only by a whole one.
+
+Encoders
+--------
+An image is an (h, w, 3) RGB or (h, w, 4) RGBA uint8 array (:func:`to_8bit_image`
+makes one from linear colour and alpha).  :func:`encode` turns it into the bytes
+of a file of one format and :func:`write_image` writes those atomically; both
+look the format up by file suffix in :data:`ENCODERS`.  Stills (:func:`save_png`),
+sequence frame files, the passes' pictures, the comparison's heat map and the
+cluster's frames all come through here, so each format is written one way.
+Animated files (.gif, .apng, .webp) are :func:`encode_animation` /
+:func:`write_animation`, from the same frame conversion; :data:`ANIMATIONS`
+says what each container holds.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import io
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from PIL import Image
+
+from x3dtrace.model.errors import X3DError
 
 #: Rows converted at a time by :func:`to_8bit` (bounds its float64 temporaries).
 _BLOCK_ROWS = 256
@@ -70,13 +88,167 @@ def atomic_write(path, write) -> None:
         raise
 
 
-def save_png(image: np.ndarray, path, alpha: np.ndarray | None = None) -> None:
-    """Write (h, w, 3) linear values (and optional (h, w) alpha) as an 8-bit PNG."""
-    data = to_8bit(np.asarray(image)[..., :3])
+def to_8bit_image(color: np.ndarray, alpha: np.ndarray | None = None) -> np.ndarray:
+    """(h, w, 3) linear colour (and optional (h, w) alpha) → (h, w, 3|4) uint8 image.
+
+    Channels past the third of ``color`` are ignored; alpha, when given, is the
+    fourth channel, quantised like the colour (:func:`to_8bit`).
+    """
+    data = to_8bit(np.asarray(color)[..., :3])
     if alpha is not None:
         data = np.concatenate([data, to_8bit(np.asarray(alpha)[..., None])], axis=-1)
-    mode = "RGBA" if data.shape[-1] == 4 else "RGB"
-    atomic_write(path, lambda tmp: Image.fromarray(data, mode).save(tmp, format="PNG"))
+    return data
+
+
+# -- encoders ------------------------------------------------------------------------------
+def _pillow_image(image: np.ndarray) -> Image.Image:
+    """(h, w, 3) or (h, w, 4) uint8 → a pillow image in mode RGB or RGBA.
+
+    The one frame conversion of every pillow-written format, still or animated.
+    """
+    image = np.asarray(image)
+    if image.dtype != np.uint8 or image.ndim != 3 or image.shape[-1] not in (3, 4):
+        raise ValueError(f"an image to encode is an (h, w, 3) or (h, w, 4) uint8 array, "
+                         f"not {image.shape} {image.dtype}")
+    return Image.fromarray(image, "RGBA" if image.shape[-1] == 4 else "RGB")
+
+
+def _encode_png(image: np.ndarray, fh: BinaryIO, **options) -> None:
+    """(h, w, 3|4) uint8 → an 8-bit RGB or RGBA PNG written to ``fh``.
+
+    options : pillow's PNG options (``compress_level``, …); none gives today's files.
+    """
+    _pillow_image(image).save(fh, format="PNG", **options)
+
+
+#: An encoder writes one image, an (h, w, 3|4) uint8 array, to a binary file.
+Encoder = Callable[..., None]
+
+#: Still formats: file suffix (lower case, with the dot) → its encoder.
+ENCODERS: dict[str, Encoder] = {".png": _encode_png}
+
+
+def _suffix(format) -> str:
+    """".png", "png", "PNG" or a path ending in .png → ".png" (a path without one → "")."""
+    text = str(format).lower()
+    if "/" in text or os.sep in text or isinstance(format, os.PathLike):
+        return Path(text).suffix
+    if text.startswith("."):
+        return text
+    return "." + text if "." not in text else Path(text).suffix
+
+
+def _unknown(suffix: str, what: str, table: dict) -> X3DError:
+    name = suffix or "a name without a suffix as"
+    return X3DError(f"cannot write {name} {what} (formats: {', '.join(sorted(table))})")
+
+
+def _encoder(format) -> Encoder:
+    suffix = _suffix(format)
+    try:
+        return ENCODERS[suffix]
+    except KeyError:
+        raise _unknown(suffix, "images", ENCODERS) from None
+
+
+def encode(image: np.ndarray, format=".png", **options) -> bytes:
+    """The file bytes of an (h, w, 3) RGB or (h, w, 4) RGBA uint8 ``image``.
+
+    format : a file suffix (".png", "png") or a path; options go to its encoder.
+    Raises X3DError for a format without an encoder, ValueError for another array.
+    """
+    buffer = io.BytesIO()
+    _encoder(format)(image, buffer, **options)
+    return buffer.getvalue()
+
+
+def write_image(path, image: np.ndarray, format=None, **options) -> None:
+    """Write an (h, w, 3|4) uint8 ``image`` to ``path`` atomically (:func:`atomic_write`).
+
+    format : the file suffix to encode as (default: ``path``'s own suffix); the
+    bytes are those of :func:`encode`.
+    """
+    encoder = _encoder(path if format is None else format)
+
+    def write(tmp):
+        with open(tmp, "wb") as fh:
+            encoder(image, fh, **options)
+    atomic_write(path, write)
+
+
+@dataclasses.dataclass(frozen=True)
+class Animation:
+    """An animated container: its pillow format, whether frames keep alpha, the time
+    unit its frame durations are stored in (ms) and pillow options it is saved with."""
+
+    format: str
+    alpha: bool
+    unit_ms: int = 1
+    options: tuple = ()
+
+
+#: Animated formats: file suffix → container (GIF counts centiseconds; WebP is lossless).
+ANIMATIONS: dict[str, Animation] = {
+    ".gif": Animation("GIF", False, unit_ms=10),
+    ".apng": Animation("PNG", True),
+    ".webp": Animation("WEBP", True, options=(("lossless", True),)),
+}
+
+
+def _animation(format) -> Animation:
+    suffix = _suffix(format)
+    try:
+        return ANIMATIONS[suffix]
+    except KeyError:
+        raise _unknown(suffix, "animations", ANIMATIONS) from None
+
+
+def _encode_animation(frames, format, durations_ms, fh: BinaryIO) -> None:
+    container = _animation(format)
+    images = [_pillow_image(frame) for frame in frames]
+    if not images:
+        raise X3DError("no frames to write")
+    durations = [int(d) for d in durations_ms]
+    if len(durations) != len(images):
+        raise ValueError(f"{len(images)} frames but {len(durations)} durations")
+    if not container.alpha and any(im.mode == "RGBA" for im in images):
+        raise X3DError(f"{_suffix(format)} has no alpha channel")
+    images[0].save(fh, format=container.format, save_all=True, append_images=images[1:],
+                   loop=0, duration=durations, **dict(container.options))
+
+
+def encode_animation(frames, format, durations_ms) -> bytes:
+    """The bytes of an animated file that loops forever.
+
+    frames : (h, w, 3|4) uint8 images, all the same size (RGBA only where the
+        container has alpha, :data:`ANIMATIONS`).
+    format : a suffix in :data:`ANIMATIONS` (".gif", ".apng", ".webp") or a path.
+    durations_ms : per-frame display time in ms, multiples of the container's
+        ``unit_ms`` to be stored exactly.
+    """
+    buffer = io.BytesIO()
+    _encode_animation(frames, format, durations_ms, buffer)
+    return buffer.getvalue()
+
+
+def write_animation(path, frames, durations_ms, format=None) -> None:
+    """Write :func:`encode_animation`'s file to ``path`` atomically (format: default
+    ``path``'s suffix)."""
+    format = path if format is None else format
+    _animation(format)
+
+    def write(tmp):
+        with open(tmp, "wb") as fh:
+            _encode_animation(frames, format, durations_ms, fh)
+    atomic_write(path, write)
+
+
+def save_png(image: np.ndarray, path, alpha: np.ndarray | None = None) -> None:
+    """Write (h, w, 3) linear values (and optional (h, w) alpha) as an 8-bit PNG.
+
+    The file is a PNG whatever ``path``'s suffix (:func:`write_image` as ".png").
+    """
+    write_image(path, to_8bit_image(image, alpha), ".png")
 
 
 def load_png(path) -> np.ndarray:

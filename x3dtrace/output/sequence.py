@@ -46,7 +46,13 @@ import numpy as np
 
 from x3dtrace.model.errors import X3DError, X3DWarning
 from x3dtrace.output.frames import _Frame
-from x3dtrace.output.image import atomic_write, save_png, to_8bit
+from x3dtrace.output.image import (
+    ANIMATIONS,
+    atomic_write,
+    save_png,
+    to_8bit_image,
+    write_animation,
+)
 
 __all__ = ["AnimationFile", "FrameFiles", "SequenceJob", "SequenceReport", "frame_count",
            "frame_times", "parse_output", "render_sequence", "STAGES"]
@@ -55,8 +61,9 @@ __all__ = ["AnimationFile", "FrameFiles", "SequenceJob", "SequenceReport", "fram
 #: over the render's threads, so they can exceed the wall time spent tracing).
 STAGES = ("evaluate", "flatten", "build", "rays", "cast", "shade", "total")
 
-#: Container formats: file suffix → (pillow format or "mp4", supports alpha).
-CONTAINERS = {".gif": ("GIF", False), ".apng": ("PNG", True), ".webp": ("WEBP", True),
+#: Container formats: file suffix → (pillow format or "mp4", supports alpha); the pillow
+#: ones are :data:`x3dtrace.output.image.ANIMATIONS`, encoded there.
+CONTAINERS = {**{suffix: (a.format, a.alpha) for suffix, a in ANIMATIONS.items()},
               ".mp4": ("mp4", False)}
 
 MAX_FRAMES = 1_000_000
@@ -159,21 +166,12 @@ def frame_durations_ms(count: int, fps: float, unit_ms: int = 1) -> list[int]:
     return [max(1, b - a) * unit_ms for a, b in zip(starts[:-1], starts[1:])]
 
 
-def _encode_pillow(output: AnimationFile, frames, fps: float, tmp: str) -> None:
-    from PIL import Image
-
-    images = [Image.fromarray(f, "RGBA" if f.shape[-1] == 4 else "RGB") for f in frames]
-    if not images:
-        raise X3DError("no frames to write")
-    extra = {"loop": 0}
-    if output.format == "GIF":
-        extra["duration"] = frame_durations_ms(len(images), fps, unit_ms=10)
-    elif output.format == "WEBP":
-        extra.update(duration=frame_durations_ms(len(images), fps), lossless=True)
-    else:                                              # APNG
-        extra["duration"] = frame_durations_ms(len(images), fps)
-    images[0].save(tmp, format=output.format, save_all=True, append_images=images[1:],
-                   **extra)
+def _write_animation(output: AnimationFile, frames: list, fps: float) -> None:
+    """Write (h, w, 3|4) uint8 ``frames`` as ``output``'s container, frame k from k/fps."""
+    suffix = next(s for s, a in ANIMATIONS.items() if a.format == output.format)
+    unit_ms = ANIMATIONS[suffix].unit_ms
+    write_animation(output.path, frames, frame_durations_ms(len(frames), fps, unit_ms),
+                    suffix)
 
 
 def _encode_mp4(frames, fps: float, size: tuple[int, int], tmp: str) -> None:
@@ -237,9 +235,7 @@ class _FrameRenderer:
             save_png(result.color, path, alpha=alpha)
             image = None
         else:
-            rgb = result.color if alpha is None else np.concatenate(
-                [result.color, alpha[..., None]], axis=-1)
-            image = to_8bit(rgb)
+            image = to_8bit_image(result.color, alpha)
         return _Frame(k, t, image, dict(result.timings), messages)
 
 
@@ -511,8 +507,7 @@ def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile,
         elif output.format == "mp4":
             atomic_write(output.path, lambda tmp: _encode_mp4(_in_order(stream), fps, size, tmp))
         else:
-            frames = list(_in_order(stream))
-            atomic_write(output.path, lambda tmp: _encode_pillow(output, frames, fps, tmp))
+            _write_animation(output, list(_in_order(stream)), fps)
     except BaseException:
         results.close()                 # stops the workers (they remove their own
         if isinstance(output, FrameFiles):      # temporaries; a terminated one may not)
