@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from x3dtrace.animation import events
+from x3dtrace.frame.appearance import texture_files
 from x3dtrace.frame.flatten import TessellationCache
 from x3dtrace.load.loader import LoadOptions, load_file, load_string
 from x3dtrace.model.nodes import SceneGraph
@@ -33,6 +34,25 @@ class Scene:
     @property
     def path(self) -> str:
         return self.graph.path
+
+    def file_reads(self) -> list:
+        """How the scene names each file it reads: the loader's record
+        (:attr:`~x3dtrace.model.nodes.SceneGraph.files`: the scene file, Inline,
+        ExternProto and Script files) and every texture, movie and Background image URL
+        resolved as rendering resolves it (:func:`x3dtrace.frame.appearance.texture_files`,
+        with :attr:`resource_roots`), as :class:`~x3dtrace.model.urls.FileRead`s (file,
+        URL, file:line, node, field), loader's first."""
+        return list(self.graph.files) + texture_files(self.graph, self.resource_roots)
+
+    def files(self) -> list[Path]:
+        """Every file this scene reads, resolved, each once, sorted: what loading read,
+        what rendering will read for its textures, movies and panoramas (known before
+        any frame is rendered: :meth:`file_reads`), and what rendering has read so far
+        (the texture cache's record, which adds a URL a ROUTE or Script changed once a
+        frame has used it).  The cluster bundle ships exactly this list."""
+        paths = {read.path for read in self.file_reads()}
+        paths.update(self._textures.files())
+        return sorted(paths)
 
     def render_result(self, width: int, height: int, spp: int = 1, time: float = 0.0,
                       **options) -> RenderResult:

@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 
 from x3dtrace.animation.values import FieldValues
-from x3dtrace.frame.types import SLOTS, TEXGEN_MODES
+from x3dtrace.frame.types import PANORAMA_FACES, SLOTS, TEXGEN_MODES
 from x3dtrace.geometry import tessellate as tess
 from x3dtrace.model.errors import warn
-from x3dtrace.model.nodes import Node
+from x3dtrace.model.nodes import Node, SceneGraph
+from x3dtrace.model.urls import FileRead, quiet
 
 # -- materials ----------------------------------------------------------------------------
 _WHITE = np.ones(3)
@@ -91,15 +92,48 @@ class _TextureTable:
     def resolve(self, urls, node: Node, field: str = "url") -> Path | None:
         """The local file of ``urls`` (an MFString of ``node``), resolved against the
         file ``node`` is in (a string scene: its base_dir), or None (warned)."""
-        from x3dtrace.textures import texture as tx
-        base = Path(self.roots[0]) if node.loc.path == "<string>" else Path(node.loc.path).parent
-        return tx.resolve_texture_url(urls, base, self.roots, node.loc, node.label(), field)
+        read = _resolve(urls, node, self.roots, field)
+        return None if read is None else read.path
 
     def image(self, urls, node: Node, repeat_s: bool, repeat_t: bool, field: str = "url"):
         """The image texture of ``urls`` (an MFString of ``node``); a magenta checker if
         none can be read."""
         return self.cache.image_texture(self.resolve(urls, node, field), repeat_s, repeat_t,
                                         node.loc, node.label())
+
+
+def _resolve(urls, node: Node, roots, field: str = "url", report=warn) -> FileRead | None:
+    """``urls`` of ``node`` resolved as rendering resolves them: against the folder of the
+    file ``node`` is in (a string scene: ``roots[0]``), under ``roots``."""
+    from x3dtrace.textures import texture as tx
+    base = Path(roots[0]) if node.loc.path == "<string>" else Path(node.loc.path).parent
+    return tx.resolve_texture(urls, base, roots, node.loc, node.label(), field, report)
+
+
+#: The URL fields rendering reads files from, by node type: textures and the
+#: Background panorama (TextureBackground's faces are texture nodes).
+URL_FIELDS = {"ImageTexture": ("url",), "MovieTexture": ("url",),
+              "Background": tuple(f"{face}Url" for face in PANORAMA_FACES)}
+
+
+def texture_files(graph: SceneGraph, roots) -> list[FileRead]:
+    """The files rendering ``graph`` reads for textures and panoramas, resolved now.
+
+    Every node of :data:`URL_FIELDS` in ``graph.walk()`` (bound or not, shown or not:
+    what any frame may read), each field at its loaded value, resolved quietly by the
+    function and rules rendering uses, with the same ``roots`` (the render option
+    ``resource_roots``).  A URL a ROUTE or Script changes is resolved when a frame
+    needs it (:meth:`x3dtrace.textures.texture.TextureCache.files` records it then).
+    Returns one FileRead per node field that names a file, in walk order.
+    """
+    roots = tuple(roots) or (str(Path(graph.path).resolve().parent),)
+    out = []
+    for node in graph.walk():
+        for field in URL_FIELDS.get(node.type_name, ()):
+            read = _resolve(node[field], node, roots, field, quiet)
+            if read is not None:
+                out.append(read)
+    return out
 
 
 def _texgen(geometry: Node, values: FieldValues) -> int:

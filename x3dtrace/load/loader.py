@@ -37,7 +37,7 @@ from x3dtrace.load.scope import (
 from x3dtrace.model import fields as F
 from x3dtrace.model.errors import FileLoc, X3DError, warn
 from x3dtrace.model.nodes import REGISTRY, Access, Node, Route, SceneGraph
-from x3dtrace.model.urls import resolve_local
+from x3dtrace.model.urls import FileRead, resolve_local
 
 
 @dataclasses.dataclass(frozen=True)
@@ -129,8 +129,17 @@ class _Loader:
         self.inline_exports: dict[int, dict] = {}    # Inline node serial → its file's EXPORTs
         self.last_exports: dict = {}                 # EXPORTs of the file loaded last
         self.nesting = 0
+        self.files: dict[tuple, FileRead] = {}       # every file read (the record)
 
     # -- files -------------------------------------------------------------
+    def record(self, path: Path, url: str = "", base: Path | None = None,
+               loc: FileLoc | None = None, label: str | None = None) -> None:
+        """Note that the resolved file ``path`` was read, named by ``url`` relative to
+        ``base`` at ``loc`` (no url: the scene file).  Each (file, url, base) is kept once
+        (its first place); the graph's :attr:`~x3dtrace.model.nodes.SceneGraph.files` is
+        this record."""
+        self.files.setdefault((path, url, base), FileRead(path, url, base, loc, label))
+
     def read_bytes(self, path: Path, loc: FileLoc | None, label: str | None = None) -> bytes:
         """The file's bytes; ``loc`` and ``label`` name the Inline that asked for it."""
         field = "url" if label else None
@@ -378,6 +387,7 @@ class _Loader:
                 tried.append(url)
                 continue
             roots, _ = self.load_file(target, depth + 1, stack + (str(target),), loc, label)
+            self.record(target, url, base, loc, label)
             return roots
         if tried or not urls:
             warn(f"no Inline file found (tried {', '.join(map(repr, tried)) or 'nothing'})",
@@ -460,6 +470,7 @@ def load_file(path, options: LoadOptions = LoadOptions()) -> SceneGraph:
     loader = _Loader(options, path.resolve().parent)
     resolved = path.resolve()
     roots, version = loader.load_file(resolved, 0, (str(resolved),))
+    loader.record(resolved)
     return _graph(str(path), version, roots, loader)
 
 
@@ -485,7 +496,7 @@ def _graph(path, version, roots, loader) -> SceneGraph:
         if node.def_name and node.def_name not in defs and id(node) not in private:
             defs[node.def_name] = node
     return SceneGraph(path, version, roots, defs, tuple(loader.routes),
-                      proto.unrendered_nodes(loader))
+                      proto.unrendered_nodes(loader), tuple(loader.files.values()))
 
 
 def _walk(roots):

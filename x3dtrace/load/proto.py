@@ -243,6 +243,7 @@ def extern(loader, elem, scope, depth, stack) -> None:
         if target is None or not _is_file(target):
             continue
         protos = _extern_file(loader, target, depth, stack, loc, label)
+        loader.record(target, file_part, base, loc, label)
         decl = protos.get(wanted) if wanted else next(iter(protos.values()), None)
         if decl is None:
             raise X3DError(f"{target.name} declares no prototype {wanted or '(any)'!r}", loc,

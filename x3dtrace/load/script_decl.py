@@ -87,7 +87,8 @@ def _source(loader, elem, scope, label: str) -> Source | None:
                 return Source(text, scope.path, line)
             tried.append(stripped)
             continue
-        target = loader.resolve_url(stripped, loader.base_of(scope), loc, label)
+        base = loader.base_of(scope)
+        target = loader.resolve_url(stripped, base, loc, label)
         if target is None or not target.is_file():
             tried.append(stripped)
             continue
@@ -97,8 +98,11 @@ def _source(loader, elem, scope, label: str) -> Source | None:
         try:
             code = target.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
+            if isinstance(exc, UnicodeDecodeError):        # read: its bytes decide the warning
+                loader.record(target, stripped, base, loc, label)
             warn(f"script file {stripped!r} cannot be read: {exc}", loc, label, "url")
             continue
+        loader.record(target, stripped, base, loc, label)
         return Source(code, str(target), 1)
     warn(f"no ECMAScript source found (tried {', '.join(map(repr, tried)) or 'nothing'}); "
          "the Script sends no events", loc, label, "url")

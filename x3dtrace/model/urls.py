@@ -1,4 +1,4 @@
-"""URLs in scene files (Inline, ExternProto, ImageTexture): local files only.
+"""URLs in scene files (Inline, ExternProto, Script, textures): local files only.
 
 One rule for all of them: network URLs are never fetched (a warning), ``file:``
 prefixes are stripped, the path is resolved against the containing file's folder
@@ -8,9 +8,11 @@ the scene's own and any given with ``--allow-outside``.
 
 from __future__ import annotations
 
+import dataclasses
+import os
 from pathlib import Path
 
-from x3dtrace.model.errors import warn
+from x3dtrace.model.errors import FileLoc, warn
 
 
 def is_under(path: Path, folder: Path) -> bool:
@@ -22,36 +24,81 @@ def is_under(path: Path, folder: Path) -> bool:
     return True
 
 
-def resolve_local(url: str, base: Path, roots, loc, label) -> Path | None:
+def local_part(url: str) -> str | None:
+    """The path part of a local URL (``file:`` / ``file://`` stripped); None for a
+    network URL."""
+    low = url.lower()
+    if "://" in url and not low.startswith("file://"):
+        return None
+    return url[7:] if low.startswith("file://") else url[5:] if low.startswith("file:") \
+        else url
+
+
+def resolve_local(url: str, base: Path, roots, loc, label, report=warn) -> Path | None:
     """``url`` as a resolved local path under one of ``roots``, or None with a warning.
 
     roots : resolved folders files may be read from.  The path need not exist.
+    report : called as :func:`~x3dtrace.model.errors.warn` is for each problem (a
+        no-op to resolve quietly, as listing a scene's files does)
     """
-    low = url.lower()
-    if "://" in url and not low.startswith("file://"):
-        warn(f"URL {url[:80]!r} is not fetched (x3dtrace never uses the network)", loc, label,
-             "url")
+    path = local_part(url)
+    if path is None:
+        report(f"URL {url[:80]!r} is not fetched (x3dtrace never uses the network)", loc,
+               label, "url")
         return None
-    path = url[7:] if low.startswith("file://") else url[5:] if low.startswith("file:") \
-        else url
     try:
         target = (base / path).resolve()
     except (OSError, RuntimeError, ValueError) as exc:     # a symlink loop, a NUL byte
-        warn(f"URL {url[:60]!r} cannot be resolved ({exc.__class__.__name__}); not read",
-             loc, label, "url")
+        report(f"URL {url[:60]!r} cannot be resolved ({exc.__class__.__name__}); not read",
+               loc, label, "url")
         return None
     if not any(is_under(target, Path(root)) for root in roots):
-        warn(f"URL {url[:80]!r} reaches outside the scene's folder; not read (allow it with "
-             "--allow-outside DIR)", loc, label, "url")
+        report(f"URL {url[:80]!r} reaches outside the scene's folder; not read (allow it with "
+               "--allow-outside DIR)", loc, label, "url")
         return None
     return target
 
 
-def is_file(path: Path, url: str, loc, label) -> bool:
+def is_file(path: Path, url: str, loc, label, report=warn) -> bool:
     """``path.is_file()``, with a warning instead of an OSError (e.g. a name over NAME_MAX)."""
     try:
         return path.is_file()
     except (OSError, ValueError) as exc:
-        warn(f"URL {url[:60]!r} cannot be a file here ({exc.__class__.__name__})", loc, label,
-             "url")
+        report(f"URL {url[:60]!r} cannot be a file here ({exc.__class__.__name__})", loc,
+               label, "url")
         return False
+
+
+def quiet(*_args, **_kwargs) -> None:
+    """A ``report`` for :func:`resolve_local` that says nothing."""
+
+
+@dataclasses.dataclass(frozen=True)
+class FileRead:
+    """One file read on behalf of a scene, as the code that opens it records it (the
+    loader, the Script loader; texture URLs as rendering resolves them).
+
+    path : the resolved file
+    url : the URL that named it, as written ("" for the scene file itself)
+    base : the (resolved) folder ``url`` was resolved against; None for the scene file
+    loc, label, field : where ``url`` is written (file:line, node, field), for messages
+    """
+
+    path: Path
+    url: str = ""
+    base: Path | None = None
+    loc: FileLoc | None = None
+    label: str | None = None
+    field: str = "url"
+
+    def copy_problem(self) -> str | None:
+        """Why ``url`` would name another file in a copy of the folders (it is absolute, or
+        it passes through a symbolic link), or None when a copy resolves it the same."""
+        if not self.url or self.base is None:
+            return None
+        local = local_part(self.url) or ""
+        if os.path.isabs(local):
+            return "is absolute"
+        if os.path.normpath(os.path.join(self.base, local)) != str(self.path):
+            return f"reaches {self.path} through a symbolic link"
+        return None

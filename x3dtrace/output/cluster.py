@@ -4,12 +4,13 @@
     render_sequence(job, times, output, scheduler="local:2")   # 2 worker processes, loopback
 
 Each frame is one dask task whose key is made of the scene's **content hash**
-(the bytes of the scene file and of every file it reads: Inline files and
-ImageTexture images, found from the loaded graph), the frame index and a
+(the bytes of every file the scene reads, :meth:`x3dtrace.scene.Scene.files`: the
+scene file, Inline, ExternProto and Script files as the loader recorded them,
+texture, movie and Background images as rendering resolves them), the frame index and a
 stable hash of the render options and frame time.  The same inputs give the
 same key wherever the files are, so a task is idempotent: while its result is
 held on the cluster, submitting it again (another client) reuses it, and a
-changed texture or Inline file gives new keys.
+changed texture, Inline or Script file gives new keys.
 
 How the scene reaches the workers
 ---------------------------------
@@ -41,7 +42,6 @@ import collections
 import contextlib
 import dataclasses
 import hashlib
-import io
 import json
 import logging
 import os
@@ -53,19 +53,15 @@ import threading
 import warnings
 from pathlib import Path, PurePosixPath
 
-import numpy as np
-
 from x3dtrace.model.errors import X3DError, X3DWarning
 from x3dtrace.model.urls import is_under
 
 __all__ = ["ClusterJob", "FrameResult", "SceneBundle", "check_scheduler", "connect",
            "content_digest", "frame_key", "frame_results", "options_digest", "parse_scheduler",
-           "render_frame", "scene_bundle", "scene_files", "RETRIES"]
+           "render_frame", "scene_bundle", "RETRIES"]
 
 #: Retries of a frame whose task raised (not a scene error, which is final).
 RETRIES = 3
-#: RenderOptions that never change a pixel, left out of the options hash.
-NON_PIXEL_OPTIONS = frozenset({"threads"})
 #: Seconds to wait for a remote scheduler before giving up.
 CONNECT_TIMEOUT = 30
 #: Bundles a worker process keeps materialised (least recently used are removed).
@@ -81,58 +77,6 @@ def _distributed():
     except ImportError:
         raise X3DError(INSTALL_HINT) from None
     return distributed
-
-
-# -- what a scene reads --------------------------------------------------------------------
-def _local_part(url: str) -> str | None:
-    """The path part of a local URL (``file:`` stripped), None for network URLs."""
-    low = url.lower()
-    if "://" in url and not low.startswith("file://"):
-        return None
-    return url[7:] if low.startswith("file://") else url[5:] if low.startswith("file:") else url
-
-
-def _references(scene):
-    """(file, url text, node) for every Inline file and ImageTexture image the scene reads.
-
-    URLs are resolved as :func:`x3dtrace.textures.texture.resolve_texture_url` does (the loader
-    applies the same rules to Inline): against the folder of the file holding the node,
-    the first local file under ``scene.resource_roots`` wins.  Warnings are silenced;
-    loading and rendering give them.
-    """
-    from x3dtrace.textures.texture import resolve_texture_url
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", X3DWarning)
-        for node in scene.graph.walk():
-            name = node.type_name
-            if not (name == "ImageTexture" or (name == "Inline" and node["load"])):
-                continue
-            if node.loc.path == "<string>":
-                continue
-            base = Path(node.loc.path).parent
-            for url in node["url"]:
-                try:
-                    target = resolve_texture_url([url], base, scene.resource_roots, node.loc,
-                                                 node.label())
-                except (OSError, RuntimeError, ValueError):      # a symlink loop, a NUL byte
-                    continue
-                if target is not None:
-                    yield target, url, node
-                    break
-
-
-def scene_files(scene) -> list[Path]:
-    """The files a loaded scene reads: its own file first, then every Inline file and
-    texture image it resolves (resolved paths, each once, sorted)."""
-    if scene.graph.path == "<string>":
-        raise X3DError("a scene loaded from a string has no file to send to a cluster; "
-                       "load it from a file")
-    main = Path(scene.graph.path).resolve()
-    others = {Path(n.loc.path) for n in scene.graph.walk() if n.loc.path != "<string>"}
-    others.update(target for target, _, _ in _references(scene))
-    others.discard(main)
-    return [main] + sorted(others)
 
 
 def content_digest(files: dict, scene: str) -> str:
@@ -187,24 +131,27 @@ def _relative_roots(root: Path, allow_outside) -> tuple:
 
 
 def scene_bundle(scene, allow_outside=(), check_layout: bool = True) -> SceneBundle:
-    """Read the scene's files (:func:`scene_files`) into a :class:`SceneBundle`.
+    """Read the scene's files (exactly :meth:`x3dtrace.scene.Scene.files`) into a
+    :class:`SceneBundle`.
 
-    check_layout : refuse (X3DError) URLs that would not resolve to the same file in a
-        copy of the folder: absolute URLs and URLs through a symbolic link.
+    check_layout : refuse (X3DError naming file:line, node and field) URLs that would not
+        resolve to the same file in a copy of the folder: absolute URLs and URLs through
+        a symbolic link (:meth:`x3dtrace.model.urls.FileRead.copy_problem`).
     """
-    paths = scene_files(scene)
+    main = next((read.path for read in scene.graph.files if not read.url), None)
+    if main is None:
+        raise X3DError("a scene loaded from a string has no file to send to a cluster; "
+                       "load it from a file")
     if check_layout:
-        for target, url, node in _references(scene):
-            local = _local_part(url)
-            written = os.path.normpath(os.path.join(Path(node.loc.path).parent, local))
-            if os.path.isabs(local) or written != str(target):
-                why = "is absolute" if os.path.isabs(local) else \
-                    f"reaches {target} through a symbolic link"
-                raise X3DError(f"{node.loc}: {node.label()}.url: {url!r} {why}, so it cannot "
-                               "be sent to cluster workers as a copy; use a relative URL or "
-                               "--shared-path")
+        for read in scene.file_reads():
+            why = read.copy_problem()
+            if why is not None:
+                raise X3DError(f"{read.url!r} {why}, so it cannot be sent to cluster workers "
+                               "as a copy; use a relative URL or --shared-path", read.loc,
+                               read.label, read.field)
+    paths = scene.files()
     root = Path(os.path.commonpath([str(p) for p in paths]))
-    if root == paths[0]:                                # a single file: its folder
+    if root == main:                                    # a single file: its folder
         root = root.parent
     files = {}
     for path in paths:
@@ -212,7 +159,7 @@ def scene_bundle(scene, allow_outside=(), check_layout: bool = True) -> SceneBun
             files[path.relative_to(root).as_posix()] = path.read_bytes()
         except OSError as exc:
             raise X3DError(f"cannot read {path}: {exc.strerror}") from None
-    rel_scene = paths[0].relative_to(root).as_posix()
+    rel_scene = main.relative_to(root).as_posix()
     return SceneBundle(str(root), rel_scene, files, _relative_roots(root, allow_outside),
                        content_digest(files, rel_scene))
 
@@ -220,13 +167,16 @@ def scene_bundle(scene, allow_outside=(), check_layout: bool = True) -> SceneBun
 # -- task keys -----------------------------------------------------------------------------
 def options_digest(job, encode: str = "png") -> str:
     """sha256 hex of what, besides the scene and the time, decides a frame's bytes: size,
-    spp, alpha, render options (less :data:`NON_PIXEL_OPTIONS`), the result's encoding
-    and the x3dtrace version."""
+    alpha, the render options that can change a pixel (spp and the job's options with the
+    defaults filled in, less those declared ``pixels=False`` such as threads:
+    :meth:`x3dtrace.options.RenderOptions.pixel_options`), the result's encoding and the
+    x3dtrace version."""
     from x3dtrace._version import __version__
+    from x3dtrace.options import RenderOptions
 
+    pixels = RenderOptions(spp=job.spp, **job.options).pixel_options()
     payload = {"x3dtrace": __version__, "width": job.width, "height": job.height,
-               "spp": job.spp, "alpha": bool(job.alpha), "encode": encode,
-               "options": {k: v for k, v in job.options.items() if k not in NON_PIXEL_OPTIONS}}
+               "alpha": bool(job.alpha), "encode": encode, "options": pixels}
     text = json.dumps(payload, sort_keys=True, separators=(",", ":"), default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -426,19 +376,10 @@ def _scene_for(job: ClusterJob, folder: Path | None):
     return scene
 
 
-def _png_bytes(rgb8: np.ndarray) -> bytes:
-    """PNG bytes of a uint8 image, encoded as :func:`x3dtrace.output.image.save_png` does."""
-    from PIL import Image
-
-    buffer = io.BytesIO()
-    Image.fromarray(rgb8, "RGBA" if rgb8.shape[-1] == 4 else "RGB").save(buffer, format="PNG")
-    return buffer.getvalue()
-
-
 def render_frame(job: ClusterJob, k: int, t: float, bundle: SceneBundle | None) -> FrameResult:
     """The frame task: render frame k at time t and encode it (runs on a worker)."""
     from x3dtrace._version import __version__
-    from x3dtrace.output.image import to_8bit
+    from x3dtrace.output.image import encode, to_8bit_image
 
     _collect_warnings()
     if job.version != __version__:
@@ -455,10 +396,8 @@ def render_frame(job: ClusterJob, k: int, t: float, bundle: SceneBundle | None) 
                                              **job.options)
         except X3DError as exc:                 # final: returned, so it is not retried
             return FrameResult(k, t, None, {}, [], _client_text(str(exc), folder, job))
-        rgb = result.color if not job.alpha else np.concatenate(
-            [result.color, result.alpha[..., None]], axis=-1)
-        image = to_8bit(rgb)
-        data = _png_bytes(image) if job.encode == "png" else image
+        image = to_8bit_image(result.color, result.alpha if job.alpha else None)
+        data = encode(image, ".png") if job.encode == "png" else image
         messages = [(c, _client_text(m, folder, job)) for c, m in records]
         return FrameResult(k, t, data, dict(result.timings), messages)
     finally:

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from x3dtrace.model.errors import X3DError, warn
-from x3dtrace.model.urls import is_file, resolve_local
+from x3dtrace.model.urls import FileRead, is_file, resolve_local
 from x3dtrace.textures.image import read_image
 
 #: The image shown where a texture cannot be read: a magenta/black checker of
@@ -225,28 +225,49 @@ def pixel_texture_image(image) -> np.ndarray:
     return channels.reshape(h, w, c).astype(np.float64) / 255.0
 
 
-def resolve_texture_url(urls, base: Path, roots, loc, label, field: str = "url") -> Path | None:
-    """The first of ``urls`` that is a local file under one of ``roots`` (else None,
-    with a warning); the URL rules are :mod:`x3dtrace.model.urls`'."""
+def resolve_texture(urls, base: Path, roots, loc, label, field: str = "url",
+                    report=warn) -> FileRead | None:
+    """The first of ``urls`` that is a local file under one of ``roots``, as a
+    :class:`~x3dtrace.model.urls.FileRead` (the file and the URL that named it), else
+    None with a warning; the URL rules are :mod:`x3dtrace.model.urls`'.  The one way
+    texture URLs become files: rendering and :meth:`x3dtrace.scene.Scene.files` use it.
+
+    report : called as :func:`~x3dtrace.model.errors.warn` is (a no-op: resolve quietly)
+    """
     resolved_roots = [Path(root).resolve() for root in roots]
     tried = []
     for url in urls:
-        target = resolve_local(url, base, resolved_roots, loc, label)
+        target = resolve_local(url, base, resolved_roots, loc, label, report)
         if target is None:
             continue
-        if is_file(target, url, loc, label):
-            return target
+        if is_file(target, url, loc, label, report):
+            return FileRead(target, url, base, loc, label, field)
         tried.append(url)
-    warn(f"texture not found (tried {', '.join(map(repr, tried)) or 'nothing'}); "
-         "shown as a magenta checker", loc, label, field)
+    report(f"texture not found (tried {', '.join(map(repr, tried)) or 'nothing'}); "
+           "shown as a magenta checker", loc, label, field)
     return None
 
 
+def resolve_texture_url(urls, base: Path, roots, loc, label, field: str = "url") -> Path | None:
+    """The file of :func:`resolve_texture` (None: not found, warned)."""
+    read = resolve_texture(urls, base, roots, loc, label, field)
+    return None if read is None else read.path
+
+
 class TextureCache:
-    """Loaded textures keyed by (resolved path, modification time, size, repeat flags)."""
+    """Loaded textures keyed by (resolved path, modification time, size, repeat flags).
+
+    It also records every file it has read (image textures, panorama images, movies):
+    :meth:`files`.  A file is recorded when a frame first needs it.
+    """
 
     def __init__(self):
         self._entries: dict = {}
+        self._files: set[Path] = set()
+
+    def files(self) -> frozenset:
+        """The resolved paths of every file this cache has read so far."""
+        return frozenset(self._files)
 
     def movie_texture(self, path: Path | None, node_values: dict, time: float, repeat_s,
                       repeat_t, loc, label) -> Texture | None:
@@ -261,6 +282,7 @@ class TextureCache:
         if path is None:
             return missing_texture(repeat_s, repeat_t)
         stat = os.stat(path)
+        self._files.add(path)
         file_key = (str(path), stat.st_mtime_ns, stat.st_size)
         try:
             movie = self._entries.get(("movie",) + file_key)
@@ -282,6 +304,7 @@ class TextureCache:
         if path is None:
             return missing_texture(repeat_s, repeat_t)
         stat = os.stat(path)
+        self._files.add(path)
         key = (str(path), stat.st_mtime_ns, stat.st_size, repeat_s, repeat_t)
         texture = self._entries.get(key)
         if texture is None:

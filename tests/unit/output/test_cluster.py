@@ -18,6 +18,7 @@ import pytest
 from PIL import Image
 
 from tests.conftest import ROOT, x3d
+from tests.unit.test_scene_files import EVERY_FILE, every_kind_scene
 from x3dtrace import X3DError, X3DWarning, load
 from x3dtrace.output.sequence import (
     FrameFiles,
@@ -100,14 +101,13 @@ def keys(path, allow_outside=(), **job_kw):
 
 
 # -- content hash and keys (no cluster) ----------------------------------------------------
-def test_scene_files_are_the_scene_its_inline_files_and_textures(tmp_path):
+def test_the_bundle_is_the_scene_its_inline_files_and_textures(tmp_path):
     scene = textured_scene(tmp_path)
     outside = tmp_path / "project" / "outside"
-    files = cluster.scene_files(loaded(scene, [outside]))
+    files = loaded(scene, [outside]).files()
     folder = scene.parent.resolve()
-    assert files[0] == scene.resolve()
-    assert set(files[1:]) == {folder / "parts" / "part.x3d", folder / "textures" / "wood.png",
-                              outside.resolve() / "stone.png"}
+    assert files == sorted([scene.resolve(), folder / "parts" / "part.x3d",
+                            folder / "textures" / "wood.png", outside.resolve() / "stone.png"])
     bundle = cluster.scene_bundle(loaded(scene, [outside]), [outside])
     assert bundle.root == str((tmp_path / "project").resolve())
     assert bundle.scene == "scene/scene.x3d"
@@ -171,6 +171,30 @@ def test_bundle_refuses_absolute_urls_but_shared_path_takes_them(tmp_path):
         cluster.scene_bundle(loaded(scene))
     bundle = cluster.scene_bundle(loaded(scene), check_layout=False)
     assert "tex.png" in bundle.files
+
+
+def test_bundle_ships_exactly_what_the_scene_reads(tmp_path):
+    """Script, ExternProto, MovieTexture and Background files too (not only Inline and
+    ImageTexture), and nothing else (the unused image)."""
+    main = every_kind_scene(tmp_path / "scene")
+    scene = loaded(main)
+    bundle = cluster.scene_bundle(scene)
+    assert [Path(bundle.root, rel) for rel in sorted(bundle.files)] == scene.files()
+    assert sorted(bundle.files) == sorted(EVERY_FILE)
+    assert bundle.scene == "main.x3d"
+
+
+@pytest.mark.parametrize("kind", ["Script", "ExternProto", "Background"])
+def test_bundle_refuses_absolute_urls_of_every_reader(tmp_path, kind):
+    main = every_kind_scene(tmp_path / "scene")
+    folder = main.parent.resolve()
+    text = main.read_text()
+    old = {"Script": '"scripts/tint.js"', "ExternProto": '"lib/protos.x3d#Tile"',
+           "Background": '"sky/front.png"'}[kind]
+    main.write_text(text.replace(old, f'"{folder}/{old[1:]}'))
+    with pytest.raises(X3DError, match=r"main\.x3d:1: .*[uU]rl: .* is absolute.*--shared-path"):
+        cluster.scene_bundle(loaded(main))
+    assert len(cluster.scene_bundle(loaded(main), check_layout=False).files) == len(EVERY_FILE)
 
 
 def test_bundle_refuses_urls_through_a_symbolic_link(tmp_path):
@@ -348,6 +372,22 @@ def test_bundle_and_shared_path_render_inline_files_and_textures(tmp_path, clien
     assert len(missing) == 1                                   # once, not once per frame
     assert missing[0].startswith(str((scene.parent / "parts" / "part.x3d").resolve()))
     assert all("x3dtrace-scene-" not in m for m in messages)
+
+
+def test_bundle_mode_renders_every_kind_of_file_as_a_local_render(tmp_path, client):
+    """Acceptance 3: a scene with an Inline, an ExternProto, a Script .js file, image and
+    movie textures and a Background panorama renders on local:2 workers from the bundle
+    byte-identical to a local render (before, the workers lacked the .js, the movie and
+    the panorama images)."""
+    pytest.importorskip("imageio_ffmpeg", reason="MovieTexture needs the video extra")
+    main = every_kind_scene(tmp_path / "scene")
+    j = job(main)
+    times = frame_times(0.0, 4, 3)
+    render_sequence(j, times, FrameFiles(str(tmp_path / "bundle" / "f_%02d.png")),
+                    scheduler=client)
+    reference = serial(tmp_path, j, times)
+    assert len(reference) == 3 and len(set(reference.values())) == 3     # it animates
+    assert pngs(tmp_path / "bundle") == reference
 
 
 def test_animation_file_and_resume_on_the_cluster(tmp_path, client):
