@@ -37,7 +37,7 @@ def test_import_contract_holds():
     # numba in a module that is not a kernel module
     ("frame/camera.py", "import numba", "numba only in kernel modules"),
     # a cycle inside one stage
-    ("load/scope.py", "def _later():\n    from x3dtrace.load import loader",
+    ("loader/scope.py", "def _later():\n    from x3dtrace.loader import xml",
      "No import cycle"),
 ])
 def test_contract_catches_a_backward_import(tmp_path, module, line, contract):

@@ -31,7 +31,7 @@ import warnings
 from pathlib import Path
 
 import x3dtrace
-from x3dtrace.load.loader import SCENE_SUFFIXES as EXTENSIONS
+from x3dtrace.loader.xml import SCENE_SUFFIXES as EXTENSIONS
 from x3dtrace.model.errors import X3DWarning
 
 #: Warning texts (from parse.py and flatten.py) that mean "this node type is not handled".

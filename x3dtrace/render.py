@@ -22,7 +22,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from x3dtrace.animation.values import FieldValues, evaluate
-from x3dtrace.frame.flatten import TessellationCache, flatten
+from x3dtrace.frame.flatten import flatten
+from x3dtrace.frame.shapes import TessellationCache
 from x3dtrace.frame.types import FlattenOptions, FrameScene
 from x3dtrace.model.errors import X3DError, warn
 from x3dtrace.model.nodes import SceneGraph

@@ -8,8 +8,8 @@ import numpy as np
 
 from x3dtrace.animation import events
 from x3dtrace.frame.appearance import texture_files
-from x3dtrace.frame.flatten import TessellationCache
-from x3dtrace.load.loader import LoadOptions, load_file, load_string
+from x3dtrace.frame.shapes import TessellationCache
+from x3dtrace.loader.xml import LoadOptions, load_file, load_string
 from x3dtrace.model.nodes import SceneGraph
 from x3dtrace.render import AcceleratorCache, RenderOptions, RenderResult, render_frame
 from x3dtrace.textures.texture import TextureCache

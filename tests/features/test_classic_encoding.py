@@ -15,7 +15,7 @@ from numpy.testing import assert_array_equal
 
 import x3dtrace
 from tests.conftest import SCENES, x3d
-from x3dtrace.load.loader import load_string
+from x3dtrace.loader.xml import load_string
 from x3dtrace.model.nodes import Node
 
 

@@ -16,7 +16,7 @@ from numpy.testing import assert_array_equal
 
 import x3dtrace
 from tests.conftest import SCENES, x3d
-from x3dtrace.load.loader import load_string
+from x3dtrace.loader.xml import load_string
 
 W = H = 101
 EYE = 10.0
@@ -291,7 +291,7 @@ def test_deeply_nested_instances_are_a_clear_error():
 
 
 def test_exponential_expansion_is_bounded(monkeypatch):
-    from x3dtrace.load import proto
+    from x3dtrace.loader import proto
     monkeypatch.setattr(proto, "MAX_EXPANDED", 5000)
     decls = '<ProtoDeclare name="P0"><ProtoBody><Group/></ProtoBody></ProtoDeclare>'
     for i in range(1, 20):

@@ -25,7 +25,7 @@ from x3dtrace.animation.values import evaluate
 from x3dtrace.frame.flatten import flatten
 from x3dtrace.frame.types import FlattenOptions
 from x3dtrace.geometry import tessellate
-from x3dtrace.load import loader as parse
+from x3dtrace.loader import xml as parse
 
 CUBE = SCENES / "cube.x3d"
 

@@ -2,7 +2,7 @@
 
 Normals go through ``transforms.normal_matrix`` = sign(det)·cofactor(M), the
 inverse-transpose up to a positive factor where M is invertible, and still
-defined where it is not (tests/unit/test_transforms.py checks the matrices;
+defined where it is not (tests/unit/model/test_transforms.py checks the matrices;
 these tests check what reaches the pixels).
 
 References:

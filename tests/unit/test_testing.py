@@ -2,7 +2,7 @@
 
 Reference values: the seed cube's front-face centre (168, 168, 15), linear
 (0.6574846, 0.6574846, 0.0574846), and the seed spline at t = 4 s, (0, 0, 0)
-(../shared/seed/lighting-and-animation-review.md; see tests/unit/test_probe.py).
+(../shared/seed/lighting-and-animation-review.md; see tests/unit/diagnostics/test_probe.py).
 """
 
 import numpy as np

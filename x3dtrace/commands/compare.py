@@ -60,7 +60,7 @@ def run(args) -> int:
         write_heatmap,
     )
     from x3dtrace.diagnostics.numbers import jsonable
-    from x3dtrace.load.loader import SCENE_SUFFIXES
+    from x3dtrace.loader.xml import SCENE_SUFFIXES
     from x3dtrace.model.errors import X3DError
 
     a_path, b_path = Path(args.a), Path(args.b)

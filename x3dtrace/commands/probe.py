@@ -53,7 +53,7 @@ def _run_pass(scene, args) -> int:
 
 
 #: passes.KINDS, spelt here so that building the parser imports no renderer
-#: (tests/unit/test_passes.py holds the two equal).
+#: (tests/unit/diagnostics/test_passes.py holds the two equal).
 KINDS = ("color", "normal", "depth", "position", "id", "uv")
 
 

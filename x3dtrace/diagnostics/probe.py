@@ -7,7 +7,7 @@ Camera.primary_rows`` — takes the pixel's value from the renderer's own
 ``integrator.shade_rays`` on that image row, and the breakdown of its first
 visible surface from ``integrator.trace``, ``materials.surface``,
 ``integrator.shadow_visibility`` and ``shade.light_terms``, so the numbers it
-prints are the numbers the renderer computes (``tests/unit/test_probe.py``
+prints are the numbers the renderer computes (``tests/unit/diagnostics/test_probe.py``
 holds its total equal to the rendered pixel, bit for bit in float32, and the
 sum of the terms to the kernel's colour within 1e-12).
 

@@ -21,6 +21,14 @@ from x3dtrace.frame.appearance import _appearance, _texgen, _texture_transform, 
 from x3dtrace.frame.camera import Camera, validate_fov
 from x3dtrace.frame.lights import headlight as _headlight
 from x3dtrace.frame.lights import light_from_node as _light
+from x3dtrace.frame.shapes import (
+    TessellationCache,
+    flat_mesh,
+    join_lines,
+    segments_for,
+    world_lines,
+    world_mesh,
+)
 from x3dtrace.frame.types import (
     PANORAMA_FACES,
     SLOTS,
@@ -30,10 +38,8 @@ from x3dtrace.frame.types import (
     FrameScene,
     Materials,
     ShapeInstance,
-    WorldMesh,
 )
 from x3dtrace.geometry import tessellate as tess
-from x3dtrace.geometry.mesh import LocalMesh
 from x3dtrace.model import transforms as tf
 from x3dtrace.model.errors import X3DError, warn
 from x3dtrace.model.nodes import Node, SceneGraph
@@ -361,223 +367,6 @@ def _fog_of(node: Node, world: np.ndarray, values: FieldValues) -> Fog | None:
     return Fog(np.asarray(get("color"), float), kind == "EXPONENTIAL", visibility, fog_from_world)
 
 
-# -- geometry --------------------------------------------------------------------------------
-class TessellationCache:
-    """Local meshes keyed by (geometry node, segments, identity of its field values).
-
-    Field values are immutable arrays, and an animated value is a new object,
-    so the key changes exactly when the geometry does.  The cache holds the
-    values it was keyed by, so an ``id`` is never reused while cached.
-    """
-
-    #: Versions kept per (node, segments): an animated mesh makes a new one every
-    #: frame, and only the current and previous are likely to be asked for again.
-    VERSIONS = 2
-
-    def __init__(self, max_entries: int = 4096):
-        self._entries: dict = {}
-        self._max = max_entries
-        self._versions: dict = {}        # (serial, segments) → keys, oldest first
-        self._last_world = None          # (key, local meshes kept alive, WorldMesh)
-
-    def world_mesh(self, instances, local_meshes, uv_matrices, build) -> "WorldMesh":
-        """The frame's concatenated world mesh, reused as the same object when no
-        shape moved or changed since the previous frame (so its Embree scene can
-        be reused too); ``build()`` makes a new one otherwise."""
-        key = tuple((id(mesh), inst.world_from_local.tobytes(),
-                     b"" if uv is None else uv.tobytes())
-                    for inst, mesh, uv in zip(instances, local_meshes, uv_matrices))
-        if self._last_world is not None and self._last_world[0] == key:
-            return self._last_world[2]
-        world = build()
-        self._last_world = (key, list(local_meshes), world)
-        return world
-
-    def get(self, node: Node, values: FieldValues, segments: int) -> LocalMesh | None:
-        deps = _geometry_values(node, values)
-        key = (node.serial, segments, tuple(id(v) for v in deps))
-        hit = self._entries.get(key)
-        if hit is not None:
-            return hit[0]
-        mesh = tess.tessellate(node, values, segments)
-        if len(self._entries) >= self._max:
-            self._entries.clear()
-            self._versions.clear()
-        versions = self._versions.setdefault((node.serial, segments), [])
-        while len(versions) >= self.VERSIONS:
-            self._entries.pop(versions.pop(0), None)
-        versions.append(key)
-        self._entries[key] = (mesh, deps)
-        return mesh
-
-
-def _geometry_values(node: Node, values: FieldValues, depth: int = 2) -> tuple:
-    """Every field value the tessellation of ``node`` reads: its own, its child nodes'
-    and theirs (a MultiTextureCoordinate's TextureCoordinate)."""
-    out = []
-    for name in node.values:
-        value = values.get(node, name)
-        out.append(value)
-        if depth == 0:
-            continue
-        children = (value,) if isinstance(value, Node) else (
-            value if isinstance(value, tuple) and value and isinstance(value[0], Node) else ())
-        for child in children:
-            out.extend(_geometry_values(child, values, depth - 1))
-    return tuple(out)
-
-
-def _segments(inst: ShapeInstance, values: FieldValues, camera: Camera, size, options) -> int:
-    if options.tessellation is not None:
-        if not tess.MIN_SEGMENTS // 2 <= options.tessellation <= tess.MAX_SEGMENTS:
-            raise X3DError(f"tessellation {options.tessellation} is out of range "
-                           f"({tess.MIN_SEGMENTS // 2} to {tess.MAX_SEGMENTS} segments)")
-        return int(options.tessellation)
-    radius = tess.curved_radius(inst.geometry, values)
-    m3 = inst.world_from_local[:3, :3]
-    singular = np.linalg.svd(m3, compute_uv=False)
-    radius_world = radius * float(singular[0])
-    anisotropy = float(singular[0] / singular[2]) if singular[2] > 0 else 8.0
-    center = inst.world_from_local[:3, 3]
-    if camera.ortho is not None:
-        radius_px = radius_world * camera.pixels_per_unit(*size, 1.0)
-    else:
-        dist = float(np.linalg.norm(center - camera.position))
-        if dist <= radius_world * 1.0001:
-            return tess.MAX_SEGMENTS
-        angular = math.asin(min(1.0, radius_world / dist))
-        hx, hy = camera.half_extents(*size)
-        focal_px = (size[1] / 2) / hy
-        # Off the view axis a sphere projects larger (radially): half the span of
-        # tan between its two tangent directions, at the angle ``off`` from the axis.
-        off = math.acos(min(1.0, max(-1.0, float((center - camera.position) @ camera.forward)
-                                     / dist)))
-        radius_px = focal_px * (math.tan(min(off + angular, 1.5))
-                                - math.tan(min(off - angular, 1.5))) / 2
-    return tess.segments_for_radius(radius_px, options.tolerance_px, anisotropy)
-
-
-def _world_lines(inst: ShapeInstance, values: FieldValues, camera: Camera):
-    """(segments, segment colours, points, point colours, segment widths, point sizes)
-    of a line shape, in world space (widths and sizes in pixels)."""
-    from x3dtrace.geometry.lines import line_mesh
-    from x3dtrace.model.errors import GeometryError
-
-    geometry = inst.geometry
-    try:
-        lm = line_mesh(geometry, values)
-    except GeometryError as exc:
-        raise X3DError(exc.reason, geometry.loc, geometry.label(), exc.field) from None
-    if lm is None:
-        return None
-    # Unlit: Color per vertex, else the Material's emissiveColor, else white (X3D 11.4).
-    appearance = values.get(inst.shape, "appearance")
-    material = values.get(appearance, "material") if appearance is not None else None
-    base = np.ones(3)
-    if material is not None and "emissiveColor" in material.values:
-        base = np.asarray(values.get(material, "emissiveColor"), float)
-    m4 = inst.world_from_local
-    segments = tf.apply_points(m4, lm.segments.reshape(-1, 3)).reshape(-1, 2, 3)
-    seg_colors = (lm.segment_colors[..., :3] if lm.segment_colors is not None
-                  else np.broadcast_to(base, segments.shape))
-    points = tf.apply_points(m4, lm.points)
-    point_colors = (lm.point_colors[:, :3] if lm.point_colors is not None
-                    else np.broadcast_to(base, points.shape))
-    widths = np.full(len(segments), _line_width(appearance, values))
-    sizes = _point_sizes(appearance, values, points, camera)
-    return segments, seg_colors, points, point_colors, widths, sizes
-
-
-def _line_width(appearance: Node | None, values: FieldValues) -> float:
-    """Line width in pixels: LineProperties.linewidthScaleFactor × 1 pixel (0: 1 pixel,
-    the thinnest line), when applied (ISO/IEC 19775-1 12.4.3)."""
-    props = values.get(appearance, "lineProperties") if appearance is not None else None
-    if props is None or not values.get(props, "applied"):
-        return 1.0
-    if int(values.get(props, "linetype")) != 1:
-        warn("line types other than 1 (solid) are drawn solid", props.loc, props.label(),
-             "linetype")
-    return max(1.0, float(values.get(props, "linewidthScaleFactor")))
-
-
-def _point_sizes(appearance: Node | None, values: FieldValues, points: np.ndarray,
-                 camera: Camera) -> np.ndarray:
-    """(m,) point sizes in pixels (ISO/IEC 19775-1 12.4.4): 1 × pointSizeScaleFactor
-    divided by the attenuation a + b·r + c·r² (r the distance from the viewer, the
-    divisor at least 1), clamped to [pointSizeMinValue, pointSizeMaxValue]."""
-    props = values.get(appearance, "pointProperties") if appearance is not None else None
-    if props is None or len(points) == 0:
-        return np.ones(len(points))
-    given = list(np.asarray(values.get(props, "attenuation"), float))
-    a, b, c = (given + [0.0, 0.0, 0.0])[:3] if given else (1.0, 0.0, 0.0)
-    r = np.linalg.norm(points - camera.position, axis=1)
-    size = float(values.get(props, "pointSizeScaleFactor")) / np.maximum(a + b * r + c * r * r,
-                                                                          1.0)
-    low = max(float(values.get(props, "pointSizeMinValue")), 1.0)
-    high = max(float(values.get(props, "pointSizeMaxValue")), low)
-    return np.clip(size, low, high)
-
-
-def _join_lines(parts):
-    from x3dtrace.frame.types import WorldLines
-
-    parts = [p for p in parts if p is not None]
-    if not parts:
-        return WorldLines.empty()
-    return WorldLines(*(np.concatenate([np.asarray(p[k], float) for p in parts])
-                        for k in range(6)))
-
-
-def _flat(mesh: LocalMesh) -> LocalMesh:
-    """The same mesh with each corner normal replaced by its face's normal."""
-    p = mesh.positions[mesh.triangles]
-    face = tf.unitize(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
-    normals = np.repeat(face[:, None, :], 3, axis=1)
-    return dataclasses.replace(mesh, normals=normals)
-
-
-def _world_mesh(instances, local_meshes, n_shapes, uv_matrices) -> WorldMesh:
-    positions, triangles, normals, colors, texcoords, tri_shape = [], [], [], [], [], []
-    any_color = any(m.colors is not None for m in local_meshes)
-    any_uv = any(m.texcoords is not None for m in local_meshes)
-    offset = 0
-    for index, (inst, mesh) in enumerate(zip(instances, local_meshes)):
-        if mesh.n_triangles == 0:
-            continue
-        m4 = inst.world_from_local
-        m3 = m4[:3, :3]
-        tri = mesh.triangles
-        identity = np.array_equal(m4, tf.IDENTITY)      # common for big meshes: no copies
-        corner_n = (mesh.normals if identity else
-                    tf.unitize(tf.apply_vectors(tf.normal_matrix(m3), mesh.normals)))
-        corner_c, corner_uv = mesh.colors, mesh.texcoords
-        if corner_uv is not None and uv_matrices[index] is not None:
-            m = uv_matrices[index]
-            corner_uv = corner_uv @ m[:2, :2].T + m[:2, 2]
-        if np.linalg.det(m3) < 0:
-            # A mirroring transform reverses the winding; restore ccw = front.
-            order = [0, 2, 1]
-            tri = tri[:, order]
-            corner_n = corner_n[:, order]
-            corner_c = corner_c[:, order] if corner_c is not None else None
-            corner_uv = corner_uv[:, order] if corner_uv is not None else None
-        positions.append(mesh.positions if identity else tf.apply_points(m4, mesh.positions))
-        triangles.append(tri + offset)
-        normals.append(corner_n)
-        if any_color:
-            colors.append(corner_c if corner_c is not None else np.zeros((len(tri), 3, 4)))
-        if any_uv:
-            texcoords.append(corner_uv if corner_uv is not None else np.zeros((len(tri), 3, 2)))
-        tri_shape.append(np.full(len(tri), index, np.int64))
-        offset += len(mesh.positions)
-    if not triangles:
-        return WorldMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3, 3)),
-                         None, None, np.zeros(0, np.int64))
-    return WorldMesh(np.concatenate(positions), np.concatenate(triangles),
-                     np.concatenate(normals), np.concatenate(colors) if any_color else None,
-                     np.concatenate(texcoords) if any_uv else None, np.concatenate(tri_shape))
-
-
 def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
             options: FlattenOptions = FlattenOptions(),
             cache: TessellationCache | None = None, texture_cache=None) -> FrameScene:
@@ -616,7 +405,7 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
     for inst in c.shapes:
         geometry = inst.geometry
         if "lines" in geometry.type.roles:
-            line_parts.append(_world_lines(inst, values, camera))
+            line_parts.append(world_lines(inst, values, camera))
             continue
         if "geometry" not in geometry.type.roles:
             key = ("geometry", geometry.type_name)
@@ -625,7 +414,7 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
                 warn(f"{geometry.type_name} is not a geometry node; shape skipped", geometry.loc,
                      geometry.label())
             continue
-        segments = _segments(inst, values, camera, size, options) \
+        segments = segments_for(inst, values, camera, size, options) \
             if geometry.type_name in tess.CURVED else 0
         mesh = cache.get(geometry, values, segments)
         if mesh is None:
@@ -670,11 +459,11 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
     for index, inst in enumerate(instances):
         scope[index, list(inst.scoped_lights)] = True
     if options.flat_normals:
-        local_meshes = [_flat(m) for m in local_meshes]
-        world = _world_mesh(instances, local_meshes, n, uv_matrices)
+        local_meshes = [flat_mesh(m) for m in local_meshes]
+        world = world_mesh(instances, local_meshes, n, uv_matrices)
     else:
         world = cache.world_mesh(instances, local_meshes, uv_matrices,
-                                 lambda: _world_mesh(instances, local_meshes, n, uv_matrices))
+                                 lambda: world_mesh(instances, local_meshes, n, uv_matrices))
     background = _background(c, table, camera, size)
     clip_planes = np.array(c.clip_planes, float).reshape(-1, 4)
     shape_clip = np.zeros((n, len(clip_planes)), bool)
@@ -683,6 +472,6 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
     shape_fog = np.array([inst.local_fog for inst in instances], np.int64).reshape(n)
     return FrameScene(world, materials, tuple(instances), tuple(lights), scope, camera,
                       background, values.time, tuple(table.textures), _fog(c),
-                      options.texture_mode, _join_lines(line_parts),
+                      options.texture_mode, join_lines(line_parts),
                       options.texture_filter, clip_planes, shape_clip, tuple(c.local_fogs),
                       shape_fog)

@@ -87,7 +87,7 @@ _CHILDREN = [f(F.MFNode, "children"), f(F.MFNode, "addChildren", access=N),
 ROLES = {
     "grouping": "its children are traversed (frame/flatten.py; _GROUPS for special rules)",
     "transform": "Transform's fields place its children (frame/flatten.py)",
-    "inline": "its children come from another file (load/loader.py)",
+    "inline": "its children come from another file (loader/xml.py)",
     "shape": "a Shape: appearance and geometry (frame/flatten.py)",
     "geometry": "a builder in geometry/tessellate.py BUILDERS (or lines.py, with 'lines')",
     "lines": "line or point geometry: geometry/lines.py LINE_BUILDERS, drawn as an overlay",
@@ -530,7 +530,7 @@ declare("HAnimDisplacer", "displacers", [
     f(F.MFInt32, "coordIndex", (), I), f(F.SFString, "description", ""),
     f(F.MFVec3f, "displacements", ()), f(F.SFString, "name", ""), f(F.SFFloat, "weight", 0.0)])
 
-# Scripting: each Script node adds its own declared fields (x3dtrace.load.script_decl.ScriptType).
+# Scripting: each Script node adds its own declared fields (x3dtrace.loader.script_decl.ScriptType).
 declare("Script", "children", [
     f(F.MFString, "url", ()), f(F.SFBool, "directOutput", False, I),
     f(F.SFBool, "mustEvaluate", False, I), f(F.SFBool, "load", True),

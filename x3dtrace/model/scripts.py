@@ -1,6 +1,6 @@
 """Script nodes as data: the node type of one Script (its declared fields and its
 source) and the limits a script runs under.  The loader makes them
-(:mod:`x3dtrace.load.script_decl`); the runtime runs them (:mod:`x3dtrace.animation.script`)."""
+(:mod:`x3dtrace.loader.script_decl`); the runtime runs them (:mod:`x3dtrace.animation.script`)."""
 
 from __future__ import annotations
 

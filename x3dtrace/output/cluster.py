@@ -33,6 +33,11 @@ or as 8-bit arrays (animation files).  A scene error in a frame is returned, not
 raised, so it is reported once instead of retried; any other exception is
 retried ``retries`` times, and a frame whose worker is lost is run again by the
 scheduler.  The progress follows the futures as they complete.
+
+Why one module of this size: it is the only importer of dask (the import contract
+says so), and bundles, task keys, worker-side scene caching, warnings relayed from
+workers and the client's signal handling are one protocol between client and
+worker; split, each half would have to know the other's private format.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ The readable, term-by-term implementation of the X3D lighting equation is
 it is what ``probe`` prints and what the tests check against the standard.
 This module computes the same values in one pass per hit, without the
 (m, 3) temporaries numpy needs for every operation, so that shading costs
-less than casting.  ``tests/unit/test_kernels.py`` holds the two to 1e-12.
+less than casting.  ``tests/unit/shading/test_kernels.py`` holds the two to 1e-12.
 Kernels release the GIL, so the render's worker threads shade in parallel.
 """
 

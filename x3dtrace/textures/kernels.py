@@ -3,7 +3,7 @@
 The readable versions are :func:`x3dtrace.shading.surface.footprint` and
 :meth:`x3dtrace.textures.texture.Texture.sample`; these compute the same values one hit
 at a time, without numpy's (m, …) temporaries, for the compiled render path
-(``RenderOptions.kernel == "compiled"``).  ``tests/unit/test_texture_kernels.py``
+(``RenderOptions.kernel == "compiled"``).  ``tests/unit/textures/test_texture_kernels.py``
 holds the two to 1e-12.  Kernels release the GIL.
 """
 

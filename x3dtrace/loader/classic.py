@@ -4,7 +4,7 @@
 of the same scene would give (one element per node with ``sourceline`` set,
 field values as attribute strings in XML syntax, node-valued fields as child
 elements with ``containerField``, ROUTE/PROTO/EXTERNPROTO/IS as their XML
-elements), and :mod:`x3dtrace.load.loader` loads that tree exactly as it loads
+elements), and :mod:`x3dtrace.loader.xml` loads that tree exactly as it loads
 XML.  So both encodings give the same nodes, defaults, checks and messages,
 with line numbers of the Classic file.
 

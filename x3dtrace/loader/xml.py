@@ -5,7 +5,7 @@ attribute strings.  It resolves DEF/USE to shared instances, attaches
 children by containerField, loads Inline files, checks ROUTEs, and reports
 every problem with file:line, node and field (:mod:`x3dtrace.model.errors`).
 Classic VRML files (.x3dv, .wrl) arrive as the same element tree from
-:mod:`x3dtrace.load.classic`; prototypes are expanded by :mod:`x3dtrace.load.proto`.
+:mod:`x3dtrace.loader.classic`; prototypes are expanded by :mod:`x3dtrace.loader.proto`.
 
 Untrusted input: no DTD or external entity is ever loaded (a resolver
 answers every request libxml2 makes with nothing), entity declarations are
@@ -24,8 +24,8 @@ from pathlib import Path
 
 from lxml import etree
 
-from x3dtrace.load import classic, proto, script_decl
-from x3dtrace.load.scope import (
+from x3dtrace.loader import classic, proto, script_decl
+from x3dtrace.loader.scope import (
     MAX_NESTING,
     _accepts,
     _FileScope,

@@ -28,8 +28,8 @@ def node_type(loader, elem, scope, depth, stack, label: str):
     (node-valued ones built by the loader).  Raises :class:`X3DError` for a
     malformed ``<field>``.
     """
-    from x3dtrace.load import proto
-    from x3dtrace.load.scope import _local
+    from x3dtrace.loader import proto
+    from x3dtrace.loader.scope import _local
 
     base = REGISTRY["Script"]
     specs = dict(base.fields)

@@ -2,7 +2,7 @@
 
 Prototypes are expanded while loading, so the rest of x3dtrace only ever sees
 built-in nodes.  Each ProtoInstance becomes a fresh copy of its ProtoBody,
-built by the ordinary loader (:mod:`x3dtrace.load.loader`) in a scope of its own:
+built by the ordinary loader (:mod:`x3dtrace.loader.xml`) in a scope of its own:
 
 * DEF names inside a body are private to each instance; ROUTEs inside the
   body connect that instance's nodes.
@@ -118,7 +118,7 @@ def unrendered_nodes(loader) -> tuple:
 
 
 def _local(elem) -> str:
-    from x3dtrace.load.scope import _local as local
+    from x3dtrace.loader.scope import _local as local
     return local(elem.tag)
 
 
@@ -239,7 +239,7 @@ def extern(loader, elem, scope, depth, stack) -> None:
                 break
             continue
         target = loader.resolve_url(file_part, base, loc, label)
-        from x3dtrace.load.scope import _is_file
+        from x3dtrace.loader.scope import _is_file
         if target is None or not _is_file(target):
             continue
         protos = _extern_file(loader, target, depth, stack, loc, label)
@@ -275,7 +275,7 @@ def _extern_file(loader, target: Path, depth, stack, loc, label) -> dict:
     if len(state.loading) + depth + 1 > loader.options.max_inline_depth:
         raise X3DError(f"prototype files nest deeper than {loader.options.max_inline_depth}",
                        loc, label, "url")
-    from x3dtrace.load.scope import _FileScope, _version
+    from x3dtrace.loader.scope import _FileScope, _version
     state.loading.add(key)
     try:
         root = loader.parse_document(loader.read_bytes(target, loc, label), key)
@@ -355,7 +355,7 @@ def instance(loader, elem, scope, depth, stack) -> Node | None:
 
     # Interface values: declared defaults (node defaults built afresh), then fieldValues.
     values = {}
-    from x3dtrace.load.scope import _FileScope
+    from x3dtrace.loader.scope import _FileScope
     for spec in decl.fields.values():
         if spec.type.is_node and spec.node_elements:
             default_scope = _FileScope(decl.path, decl.version)
@@ -459,7 +459,7 @@ def connect(loader, elem, node: Node, scope) -> None:
         return
     inst = scope.instance
     label = node.label()
-    from x3dtrace.load.scope import event_field
+    from x3dtrace.loader.scope import event_field
     for cloc, node_field, spec in _connects(is_elems, scope, label):
         target = node.type.field(node_field)
         if target is None and spec.access in (Access.IN, Access.OUT):
@@ -484,7 +484,7 @@ def route(loader, src, from_field, dst, to_field, loc) -> bool:
     state = getattr(loader, "proto_state", None)
     if state is None:
         return False
-    from x3dtrace.load.scope import event_field
+    from x3dtrace.loader.scope import event_field
     from x3dtrace.model.nodes import Route
 
     def ends(node, field, output):
