@@ -52,3 +52,12 @@ def test_contract_catches_a_backward_import(tmp_path, module, line, contract):
     assert result.returncode != 0, result.stdout[-3000:]
     broken = [ln for ln in result.stdout.splitlines() if " BROKEN" in ln]
     assert any(ln.startswith(contract) for ln in broken), result.stdout[-3000:]
+
+
+def test_public_names_resolve():
+    """Every name in ``x3dtrace.__all__`` is importable, the lazy ones included."""
+    import x3dtrace
+
+    missing = [name for name in x3dtrace.__all__ if not hasattr(x3dtrace, name)]
+    assert missing == []
+    assert callable(x3dtrace.load) and callable(x3dtrace.render_pass)
