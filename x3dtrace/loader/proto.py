@@ -28,9 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
+from x3dtrace.loader.scope import FileScope, event_field, file_version, local_name
 from x3dtrace.model import fields as F
 from x3dtrace.model.errors import FileLoc, X3DError, warn
-from x3dtrace.model.nodes import Access, Node
+from x3dtrace.model.nodes import Access, Node, Route
+from x3dtrace.model.urls import is_file, quiet
 
 #: Element names this module handles (the loader hands them over).
 ELEMENTS = {"ProtoDeclare", "ExternProtoDeclare", "ProtoInstance", "IS", "connect",
@@ -118,8 +120,7 @@ def unrendered_nodes(loader) -> tuple:
 
 
 def _local(elem) -> str:
-    from x3dtrace.loader.scope import _local as local
-    return local(elem.tag)
+    return local_name(elem.tag)
 
 
 def _loc(scope, elem) -> FileLoc:
@@ -239,8 +240,7 @@ def extern(loader, elem, scope, depth, stack) -> None:
                 break
             continue
         target = loader.resolve_url(file_part, base, loc, label)
-        from x3dtrace.loader.scope import _is_file
-        if target is None or not _is_file(target):
+        if target is None or not is_file(target, file_part, loc, label, quiet):
             continue
         protos = _extern_file(loader, target, depth, stack, loc, label)
         loader.record(target, file_part, base, loc, label)
@@ -275,11 +275,10 @@ def _extern_file(loader, target: Path, depth, stack, loc, label) -> dict:
     if len(state.loading) + depth + 1 > loader.options.max_inline_depth:
         raise X3DError(f"prototype files nest deeper than {loader.options.max_inline_depth}",
                        loc, label, "url")
-    from x3dtrace.loader.scope import _FileScope, _version
     state.loading.add(key)
     try:
         root = loader.parse_document(loader.read_bytes(target, loc, label), key)
-        file_scope = _FileScope(key, _version(root, key))
+        file_scope = FileScope(key, file_version(root, key))
         for part in root:
             if _local(part) != "Scene":
                 continue
@@ -355,10 +354,9 @@ def instance(loader, elem, scope, depth, stack) -> Node | None:
 
     # Interface values: declared defaults (node defaults built afresh), then fieldValues.
     values = {}
-    from x3dtrace.loader.scope import _FileScope
     for spec in decl.fields.values():
         if spec.type.is_node and spec.node_elements:
-            default_scope = _FileScope(decl.path, decl.version)
+            default_scope = FileScope(decl.path, decl.version)
             default_scope.protos = decl.protos
             nodes = [n for n in (loader.element(c, default_scope, depth, stack, parent=None)
                                  for c in spec.node_elements) if n is not None]
@@ -379,7 +377,7 @@ def instance(loader, elem, scope, depth, stack) -> Node | None:
     # A ProtoInstance inside another body may take its fields from the outer interface.
     outer_links = _instance_is(inner_is, inst, scope, label) if inner_is else []
 
-    body_scope = _FileScope(decl.path, decl.version)
+    body_scope = FileScope(decl.path, decl.version)
     body_scope.protos = dict(decl.protos)
     body_scope.instance = inst
     state.active.append(decl)
@@ -459,7 +457,6 @@ def connect(loader, elem, node: Node, scope) -> None:
         return
     inst = scope.instance
     label = node.label()
-    from x3dtrace.loader.scope import event_field
     for cloc, node_field, spec in _connects(is_elems, scope, label):
         target = node.type.field(node_field)
         if target is None and spec.access in (Access.IN, Access.OUT):
@@ -484,8 +481,6 @@ def route(loader, src, from_field, dst, to_field, loc) -> bool:
     state = getattr(loader, "proto_state", None)
     if state is None:
         return False
-    from x3dtrace.loader.scope import event_field
-    from x3dtrace.model.nodes import Route
 
     def ends(node, field, output):
         for inst in reversed(state.instances.get(id(node), [])):

@@ -4,7 +4,6 @@ scope (DEF names, ROUTEs, prototypes), element names, version and field rules.""
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 from lxml import etree
 
@@ -16,11 +15,11 @@ from x3dtrace.model.nodes import Access, Node
 MAX_NESTING = 256
 
 
-def _local(tag) -> str:
+def local_name(tag) -> str:
     return etree.QName(tag).localname if isinstance(tag, str) else ""
 
 
-def _version(root, path: str) -> tuple[int, int]:
+def file_version(root, path: str) -> tuple[int, int]:
     text = root.get("version") or "3.3"
     try:
         major, minor = (int(x) for x in text.split(".")[:2])
@@ -32,7 +31,7 @@ def _version(root, path: str) -> tuple[int, int]:
 
 
 @dataclasses.dataclass
-class _FileScope:
+class FileScope:
     """What one file's parse accumulates: its DEF names and ROUTE elements."""
 
     path: str
@@ -60,7 +59,7 @@ _FIELD_CONTAINER = {"addChildren": "children", "removeChildren": "children",
 _WATCHABLE = {"children", "texture", "source"}
 
 
-def _accepts(field_name: str, child_type) -> bool:
+def accepts(field_name: str, child_type) -> bool:
     """Can a node of ``child_type`` fill node field ``field_name``?
 
     A node type's default containerField names the fields it belongs in (Box →
@@ -90,11 +89,3 @@ def event_field(node: Node, name: str, output: bool):
         if spec is not None and spec.access is Access.INOUT:
             return spec
     return None
-
-
-def _is_file(path: Path) -> bool:
-    """``path.is_file()``, False for names the OS refuses (too long, …) instead of OSError."""
-    try:
-        return path.is_file()
-    except OSError:
-        return False

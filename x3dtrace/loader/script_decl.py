@@ -12,6 +12,8 @@ from __future__ import annotations
 import re
 
 from x3dtrace.animation.script import compile_check
+from x3dtrace.loader import proto
+from x3dtrace.loader.scope import local_name
 from x3dtrace.model import fields as F
 from x3dtrace.model.errors import FileLoc, X3DError, warn
 from x3dtrace.model.nodes import REGISTRY, FieldSpec
@@ -28,14 +30,11 @@ def node_type(loader, elem, scope, depth, stack, label: str):
     (node-valued ones built by the loader).  Raises :class:`X3DError` for a
     malformed ``<field>``.
     """
-    from x3dtrace.loader import proto
-    from x3dtrace.loader.scope import _local
-
     base = REGISTRY["Script"]
     specs = dict(base.fields)
     values, declared = {}, []
     for child in elem:
-        if _local(child.tag) != "field":
+        if local_name(child.tag) != "field":
             continue
         field = proto.interface_field(child, scope, label, with_values=True)
         if field.name in base.fields:

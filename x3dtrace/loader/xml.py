@@ -27,17 +27,16 @@ from lxml import etree
 from x3dtrace.loader import classic, proto, script_decl
 from x3dtrace.loader.scope import (
     MAX_NESTING,
-    _accepts,
-    _FileScope,
-    _is_file,
-    _local,
-    _version,
+    FileScope,
+    accepts,
     event_field,
+    file_version,
+    local_name,
 )
 from x3dtrace.model import fields as F
 from x3dtrace.model.errors import FileLoc, X3DError, warn
 from x3dtrace.model.nodes import REGISTRY, Access, Node, Route, SceneGraph
-from x3dtrace.model.urls import FileRead, resolve_local
+from x3dtrace.model.urls import FileRead, is_file, quiet, resolve_local
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,13 +182,13 @@ class _Loader:
 
     def load_bytes(self, data: bytes, path: str, depth: int, stack: tuple[str, ...]):
         root = self.parse_document(data, path)
-        if _local(root.tag) != "X3D":
-            raise X3DError(f"the root element is <{_local(root.tag)}>, not <X3D>",
+        if local_name(root.tag) != "X3D":
+            raise X3DError(f"the root element is <{local_name(root.tag)}>, not <X3D>",
                            FileLoc(path, root.sourceline))
-        scope = _FileScope(path, _version(root, path))
+        scope = FileScope(path, file_version(root, path))
         scene = None
         for child in root:
-            name = _local(child.tag)
+            name = local_name(child.tag)
             if name == "Scene":
                 scene = child
             elif name and name != "head":
@@ -207,18 +206,18 @@ class _Loader:
         return tuple(roots), scope.version
 
     # -- elements ------------------------------------------------------------
-    def element(self, elem, scope: _FileScope, depth: int, stack, parent) -> Node | None:
+    def element(self, elem, scope: FileScope, depth: int, stack, parent) -> Node | None:
         if self.nesting >= MAX_NESTING:
             raise X3DError(f"elements nest deeper than {MAX_NESTING} (counting Inline files)",
-                           FileLoc(scope.path, elem.sourceline or 0), _local(elem.tag) or None)
+                           FileLoc(scope.path, elem.sourceline or 0), local_name(elem.tag) or None)
         self.nesting += 1
         try:
             return self._element(elem, scope, depth, stack, parent)
         finally:
             self.nesting -= 1
 
-    def _element(self, elem, scope: _FileScope, depth: int, stack, parent) -> Node | None:
-        name = _local(elem.tag)
+    def _element(self, elem, scope: FileScope, depth: int, stack, parent) -> Node | None:
+        name = local_name(elem.tag)
         loc = FileLoc(scope.path, elem.sourceline or 0)
         if not name:
             return None
@@ -242,7 +241,7 @@ class _Loader:
             # Its child nodes are still read (not rendered), so that a DEF inside it
             # can be USEd elsewhere, as in a browser that knows the node.
             for child in elem:
-                if _local(child.tag) not in ("field", "IS", "fieldValue", "connect", None, ""):
+                if local_name(child.tag) not in ("field", "IS", "fieldValue", "connect", None, ""):
                     self.element(child, scope, depth, stack, parent=None)
             return None
         use = elem.get("USE")
@@ -267,7 +266,7 @@ class _Loader:
             # A Script declares fields of its own: its node type is its own.
             node_type, values = script_decl.node_type(self, elem, scope, depth, stack, label)
         for attr, text in elem.attrib.items():
-            attr = _local(attr) or attr
+            attr = local_name(attr) or attr
             if attr in _IGNORED_ATTRIBUTES:
                 continue
             spec = node_type.field(attr)
@@ -288,7 +287,7 @@ class _Loader:
                                attr) from None
         children: dict[str, list[Node]] = {}
         for child in elem:
-            child_name = _local(child.tag)
+            child_name = local_name(child.tag)
             if not child_name:
                 continue
             if child_name == "field" and "script" in node_type.roles:
@@ -313,7 +312,7 @@ class _Loader:
                     warn(f"{child_node.type_name} cannot go in field {container!r} of {name}; "
                          "ignored", FileLoc(scope.path, child.sourceline), label, container)
                     continue
-            if not _accepts(spec.name, child_node.type):
+            if not accepts(spec.name, child_node.type):
                 # Only the node types a field is declared for go in it (a Coordinate's
                 # point, say, is read from whatever fills coord).
                 warn(f"{child_node.type_name} cannot go in field {spec.name!r} of {name}; "
@@ -345,7 +344,7 @@ class _Loader:
         return node
 
     # -- IMPORT / EXPORT (ISO/IEC 19775-1 4.4.6) ------------------------------------
-    def import_export(self, name: str, elem, scope: _FileScope, loc: FileLoc) -> None:
+    def import_export(self, name: str, elem, scope: FileScope, loc: FileLoc) -> None:
         """EXPORT offers a DEF node of an Inline file to the file inlining it; IMPORT
         gives an exported node a DEF name there (for ROUTEs)."""
         if name == "EXPORT":
@@ -370,7 +369,7 @@ class _Loader:
         scope.defs[elem.get("AS") or imported] = node
 
     # -- Inline ----------------------------------------------------------------
-    def inline(self, urls, scope: _FileScope, loc: FileLoc, label: str, depth: int, stack):
+    def inline(self, urls, scope: FileScope, loc: FileLoc, label: str, depth: int, stack):
         if depth + 1 > self.options.max_inline_depth:
             raise X3DError(f"Inline files nest deeper than {self.options.max_inline_depth}", loc,
                            label, "url")
@@ -383,7 +382,7 @@ class _Loader:
             if str(target) in stack:
                 raise X3DError(f"Inline includes itself through {target.name} (a cycle)", loc,
                                label, "url")
-            if not _is_file(target):
+            if not is_file(target, url, loc, label, quiet):
                 tried.append(url)
                 continue
             roots, _ = self.load_file(target, depth + 1, stack + (str(target),), loc, label)
@@ -394,7 +393,7 @@ class _Loader:
                  loc, label, "url")
         return ()
 
-    def base_of(self, scope: _FileScope) -> Path:
+    def base_of(self, scope: FileScope) -> Path:
         """The folder relative URLs in ``scope``'s file resolve against (a string
         scene's: the ``base_dir`` it was loaded with)."""
         return self.allowed[0] if scope.path == "<string>" else Path(scope.path).parent
@@ -404,7 +403,7 @@ class _Loader:
         return resolve_local(url, base, self.allowed, loc, label)
 
     # -- ROUTE -------------------------------------------------------------------
-    def resolve_routes(self, scope: _FileScope):
+    def resolve_routes(self, scope: FileScope):
         for elem in scope.route_elements:
             loc = FileLoc(scope.path, elem.sourceline or 0)
             names = {k: elem.get(k) for k in ("fromNode", "fromField", "toNode", "toField")}
