@@ -31,6 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from x3dtrace.frame.lights import toward_light
 from x3dtrace.frame.types import FrameScene, ShapeInstance
 from x3dtrace.model import transforms as tf
 from x3dtrace.model.errors import X3DError
@@ -42,7 +43,6 @@ from x3dtrace.shading.integrator import (
     MIN_TRANSMITTANCE,
     offset_distance,
     shadowing_lights,
-    toward_light,
 )
 from x3dtrace.shading.surface import Surface
 

@@ -18,7 +18,7 @@ from x3dtrace.model.urls import FileRead, quiet
 _WHITE = np.ones(3)
 
 
-class _TextureTable:
+class TextureTable:
     """Textures of a frame, one entry per texture node, loaded through the cache."""
 
     def __init__(self, cache, roots, values):
@@ -136,7 +136,7 @@ def texture_files(graph: SceneGraph, roots) -> list[FileRead]:
     return out
 
 
-def _texgen(geometry: Node, values: FieldValues) -> int:
+def texgen_mode(geometry: Node, values: FieldValues) -> int:
     """The :data:`TEXGEN_MODES` index of a geometry's TextureCoordinateGenerator."""
     node = tess.texcoord_node(geometry, values)
     if node is None or node.type_name != "TextureCoordinateGenerator":
@@ -163,7 +163,7 @@ def _unit_fields(node: Node, values: FieldValues, names) -> dict:
     return out
 
 
-def _appearance(shape: Node, values: FieldValues, table: _TextureTable) -> dict:
+def appearance_row(shape: Node, values: FieldValues, table: TextureTable) -> dict:
     """Material values of a Shape, per X3D-NOTES 1.2 and 1.3."""
     appearance = values.get(shape, "appearance")
     material = values.get(appearance, "material") if appearance is not None else None
@@ -237,7 +237,7 @@ def _back(terms: dict) -> dict:
     return {"back_" + k: v for k, v in terms.items()} | {"has_back": True}
 
 
-def _texture_transform(shape: Node, values: FieldValues) -> np.ndarray | None:
+def texture_transform(shape: Node, values: FieldValues) -> np.ndarray | None:
     from x3dtrace.textures.texture import texture_matrix
     appearance = values.get(shape, "appearance")
     node = values.get(appearance, "textureTransform") if appearance is not None else None

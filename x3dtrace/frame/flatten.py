@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from x3dtrace.animation.values import FieldValues
-from x3dtrace.frame.appearance import _appearance, _texgen, _texture_transform, _TextureTable
+from x3dtrace.frame.appearance import TextureTable, appearance_row, texgen_mode, texture_transform
 from x3dtrace.frame.camera import Camera, validate_fov
 from x3dtrace.frame.lights import headlight as _headlight
-from x3dtrace.frame.lights import light_from_node as _light
+from x3dtrace.frame.lights import light_from_node
 from x3dtrace.frame.shapes import (
     TessellationCache,
     flat_mesh,
@@ -43,8 +43,6 @@ from x3dtrace.geometry import tessellate as tess
 from x3dtrace.model import transforms as tf
 from x3dtrace.model.errors import X3DError, warn
 from x3dtrace.model.nodes import Node, SceneGraph
-
-# -- the flattened frame --------------------------------------------------------------
 
 
 # -- traversal -----------------------------------------------------------------------------
@@ -130,20 +128,28 @@ def _visit(node: Node, world: np.ndarray, scoped: tuple[int, ...], path: tuple[s
         world = world @ tf.transform_matrix(get("translation"), get("rotation"), get("scale"),
                                             get("scaleOrientation"), get("center"))
     world, children = _GROUPS.get(node.type_name, _children)(node, world, c)
-    # Lights of this group: global ones light everything, others this group only.
-    local = list(scoped)
-    for child in children:
-        if "light" in child.type.roles and c.values.get(child, "on"):
-            c.lights.append((_light(child, c.values, world), bool(c.values.get(child, "global"))))
-            if not c.lights[-1][1]:
-                local.append(len(c.lights) - 1)
-    local = tuple(local)
+    local = _group_lights(children, world, c, scoped)
     clips = clips + _clip_planes(children, world, c)
     fog = _local_fog(children, world, c, fog)
     path = path + (node.label(),)
     inline = in_inline or "inline" in roles
     for child in children:
         _visit(child, world, local, path, c, inline, clips, fog)
+
+
+def _group_lights(children, world: np.ndarray, c: _Collect,
+                  scoped: tuple[int, ...]) -> tuple[int, ...]:
+    """Register the lights that are on among a group's ``children`` (in the group's frame
+    ``world``); the scope of the group's contents: ``scoped`` plus its non-global lights
+    (global ones light everything, others this group only)."""
+    local = list(scoped)
+    for child in children:
+        if "light" in child.type.roles and c.values.get(child, "on"):
+            is_global = bool(c.values.get(child, "global"))
+            c.lights.append((light_from_node(child, c.values, world), is_global))
+            if not is_global:
+                local.append(len(c.lights) - 1)
+    return tuple(local)
 
 
 def _local_fog(children, world: np.ndarray, c: _Collect, outer: int) -> int:
@@ -229,16 +235,11 @@ def _billboard_rotation(world, axis, viewer: Camera) -> np.ndarray:
 
 def _root_group(graph: SceneGraph, c: _Collect):
     """The Scene behaves as a group: its lights scope over all its roots."""
-    local = []
-    for node in graph.roots:
-        if "light" in node.type.roles and c.values.get(node, "on"):
-            c.lights.append((_light(node, c.values, tf.IDENTITY), bool(c.values.get(node, "global"))))
-            if not c.lights[-1][1]:
-                local.append(len(c.lights) - 1)
+    local = _group_lights(graph.roots, tf.IDENTITY, c, ())
     clips = _clip_planes(graph.roots, tf.IDENTITY, c)
     fog = _local_fog(graph.roots, tf.IDENTITY, c, -1)
     for node in graph.roots:
-        _visit(node, tf.IDENTITY, tuple(local), (), c, False, clips, fog)
+        _visit(node, tf.IDENTITY, local, (), c, False, clips, fog)
 
 
 # -- camera, background ------------------------------------------------------------------
@@ -300,7 +301,7 @@ def _camera(c: _Collect, options: FlattenOptions, graph: SceneGraph) -> tuple[Ca
     return (camera.straightened() if options.straighten_horizon else camera), headlight
 
 
-def _background(c: _Collect, table: _TextureTable, camera: Camera, size) -> Background:
+def _background(c: _Collect, table: TextureTable, camera: Camera, size) -> Background:
     if not c.backgrounds:
         zero = np.zeros(0)
         return Background(zero, np.zeros((1, 3)), zero, np.zeros((0, 3)), np.eye(3))
@@ -326,7 +327,7 @@ def _background(c: _Collect, table: _TextureTable, camera: Camera, size) -> Back
                       pixel_angle)
 
 
-def _panorama(node: Node, values: FieldValues, table: _TextureTable) -> tuple:
+def _panorama(node: Node, values: FieldValues, table: TextureTable) -> tuple:
     """The six panorama textures of a Background (``frontUrl``…) or TextureBackground
     (``frontTexture``…) in :data:`PANORAMA_FACES` order; () when it has none."""
     if node.type_name == "TextureBackground":
@@ -379,7 +380,7 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
 
     cache = cache if cache is not None else TessellationCache()
     roots = options.resource_roots or (str(Path(graph.path).resolve().parent),)
-    table = _TextureTable(texture_cache if texture_cache is not None else TextureCache(),
+    table = TextureTable(texture_cache if texture_cache is not None else TextureCache(),
                           roots, values)
     c = _Collect(values)
     _root_group(graph, c)
@@ -426,17 +427,17 @@ def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],
         instances.append(dataclasses.replace(inst, segments=segments,
                                              n_triangles=mesh.n_triangles))
         local_meshes.append(mesh)
-        row = _appearance(inst.shape, values, table)
+        row = appearance_row(inst.shape, values, table)
         color_node = values.get(geometry, "color") if "color" in geometry.values else None
         rgba = color_node is not None and color_node.type_name == "ColorRGBA"
         alpha_texture = any(table.textures[t].has_alpha for t in row["texture"][:1] if t >= 0)
-        row.update(texgen=_texgen(geometry, values))
+        row.update(texgen=texgen_mode(geometry, values))
         row.update(solid=mesh.solid, has_color=mesh.colors is not None, rgba=rgba,
                    translucent=max(row["transparency"], row["back_transparency"]) > 0
                    or rgba or alpha_texture,
                    cast_shadow=bool(values.get(inst.shape, "castShadow")))
         rows.append(row)
-        uv_matrices.append(_texture_transform(inst.shape, values))
+        uv_matrices.append(texture_transform(inst.shape, values))
     n = len(instances)
 
     def column(name, dtype, width=None):

@@ -13,12 +13,14 @@ from x3dtrace.animation.values import FieldValues
 from x3dtrace.frame.camera import Camera
 from x3dtrace.frame.types import (
     ShapeInstance,
+    WorldLines,
     WorldMesh,
 )
 from x3dtrace.geometry import tessellate as tess
+from x3dtrace.geometry.lines import line_mesh
 from x3dtrace.geometry.mesh import LocalMesh
 from x3dtrace.model import transforms as tf
-from x3dtrace.model.errors import X3DError, warn
+from x3dtrace.model.errors import GeometryError, X3DError, warn
 from x3dtrace.model.nodes import Node
 
 
@@ -120,9 +122,6 @@ def segments_for(inst: ShapeInstance, values: FieldValues, camera: Camera, size,
 def world_lines(inst: ShapeInstance, values: FieldValues, camera: Camera):
     """(segments, segment colours, points, point colours, segment widths, point sizes)
     of a line shape, in world space (widths and sizes in pixels)."""
-    from x3dtrace.geometry.lines import line_mesh
-    from x3dtrace.model.errors import GeometryError
-
     geometry = inst.geometry
     try:
         lm = line_mesh(geometry, values)
@@ -179,8 +178,6 @@ def point_sizes(appearance: Node | None, values: FieldValues, points: np.ndarray
 
 
 def join_lines(parts):
-    from x3dtrace.frame.types import WorldLines
-
     parts = [p for p in parts if p is not None]
     if not parts:
         return WorldLines.empty()

@@ -27,6 +27,7 @@ import numpy as np
 
 from x3dtrace.animation.timesensor import timesensor_state
 from x3dtrace.model.errors import X3DError
+from x3dtrace.textures.image import MAX_TEXTURE_SIDE
 
 #: ffmpeg demuxers a movie may use (ffmpeg's -format_whitelist).
 FORMATS = "mov,mp4,m4a,3gp,3g2,mj2,matroska,webm,avi,mpeg,mpegts,mpegvideo,gif,ogg,flv"
@@ -60,7 +61,6 @@ def info(path: Path, loc=None, label=None) -> MovieInfo:
     if not (fps > 0 and math.isfinite(fps) and duration > 0 and math.isfinite(duration)):
         raise X3DError(f"movie {path.name} has no frame rate or duration ffmpeg can read",
                        loc, label, "url")
-    from x3dtrace.textures.image import MAX_TEXTURE_SIDE
     w, h = meta["size"]
     if w > MAX_TEXTURE_SIDE or h > MAX_TEXTURE_SIDE:
         raise X3DError(f"movie {path.name} is {w}x{h}, over the limit of {MAX_TEXTURE_SIDE} "

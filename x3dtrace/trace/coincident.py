@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from x3dtrace.trace.accel import Accelerator
+
 _ROUND = 1e6
 
 
@@ -54,7 +56,6 @@ class CoplanarIndex:
     def _scene(self, lo: int, hi: int):
         scene = self._scenes.get(lo)
         if scene is None:
-            from x3dtrace.trace.accel import Accelerator
             members = self.order[lo:hi]
             scene = Accelerator(self.positions, self.triangles[members], self.origin)
             self._scenes[lo] = scene
