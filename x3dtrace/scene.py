@@ -44,13 +44,16 @@ class Scene:
         URL, file:line, node, field), loader's first."""
         return list(self.graph.files) + texture_files(self.graph, self.resource_roots)
 
-    def files(self) -> list[Path]:
+    def files(self, reads: list | None = None) -> list[Path]:
         """Every file this scene reads, resolved, each once, sorted: what loading read,
         what rendering will read for its textures, movies and panoramas (known before
         any frame is rendered: :meth:`file_reads`), and what rendering has read so far
         (the texture cache's record, which adds a URL a ROUTE or Script changed once a
-        frame has used it).  The cluster bundle ships exactly this list."""
-        paths = {read.path for read in self.file_reads()}
+        frame has used it).  The cluster bundle ships exactly this list.
+
+        reads : a :meth:`file_reads` list the caller already made (saves resolving every
+        URL again)."""
+        paths = {read.path for read in (self.file_reads() if reads is None else reads)}
         paths.update(self._textures.files())
         return sorted(paths)
 

@@ -147,14 +147,15 @@ def scene_bundle(scene, allow_outside=(), check_layout: bool = True) -> SceneBun
     if main is None:
         raise X3DError("a scene loaded from a string has no file to send to a cluster; "
                        "load it from a file")
+    reads = scene.file_reads()
     if check_layout:
-        for read in scene.file_reads():
+        for read in reads:
             why = read.copy_problem()
             if why is not None:
                 raise X3DError(f"{read.url!r} {why}, so it cannot be sent to cluster workers "
                                "as a copy; use a relative URL or --shared-path", read.loc,
                                read.label, read.field)
-    paths = scene.files()
+    paths = scene.files(reads)
     root = Path(os.path.commonpath([str(p) for p in paths]))
     if root == main:                                    # a single file: its folder
         root = root.parent
@@ -541,14 +542,14 @@ class _DeferredSignals:
 def frame_results(job, items, scene, scheduler, *, shared_path: bool = False,
                   retries: int = RETRIES):
     """Render ``items`` [(k, t, path or None)] of a SequenceJob on a cluster; yield the
-    frames (``x3dtrace.output.sequence._Frame``) as they complete.
+    frames (``x3dtrace.output.frames.RenderedFrame``) as they complete.
 
     A path: the PNG bytes are written there atomically and the frame's image is None;
     None: the frame carries its (h, w, 3|4) uint8 image.  Closing the generator cancels
     the frames not yet done and closes what :func:`connect` opened.
     """
     from x3dtrace._version import __version__
-    from x3dtrace.output.frames import _Frame
+    from x3dtrace.output.frames import RenderedFrame
     from x3dtrace.output.image import atomic_write
 
     _distributed()
@@ -605,7 +606,7 @@ def frame_results(job, items, scene, scheduler, *, shared_path: bool = False,
                     image = None
                 else:
                     image = result.data
-                yield _Frame(result.k, result.time, image, result.timings, result.warnings)
+                yield RenderedFrame(result.k, result.time, image, result.timings, result.warnings)
         finally:
             pending = [f for f in futures if not f.done()]
             with contextlib.suppress(Exception):

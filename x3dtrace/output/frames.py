@@ -8,7 +8,7 @@ import numpy as np
 
 
 @dataclasses.dataclass
-class _Frame:
+class RenderedFrame:
     k: int
     time: float
     image: np.ndarray | None          # (h, w, 3|4) uint8, or None once written to a file

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from x3dtrace.model.errors import X3DError, X3DWarning
-from x3dtrace.output.frames import _Frame
+from x3dtrace.output.frames import RenderedFrame
 from x3dtrace.output.image import (
     ANIMATIONS,
     atomic_write,
@@ -223,7 +223,7 @@ class _FrameRenderer:
         self.scene = scene
         self.job = job
 
-    def render(self, k: int, t: float, path: str | None) -> _Frame:
+    def render(self, k: int, t: float, path: str | None) -> RenderedFrame:
         job = self.job
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", X3DWarning)
@@ -236,7 +236,7 @@ class _FrameRenderer:
             image = None
         else:
             image = to_8bit_image(result.color, alpha)
-        return _Frame(k, t, image, dict(result.timings), messages)
+        return RenderedFrame(k, t, image, dict(result.timings), messages)
 
 
 # Worker process state: the renderer its initializer built, and whether it is busy.
@@ -266,7 +266,7 @@ def _init_worker(job: SequenceJob, parent: int) -> None:
     _WORKER = _FrameRenderer(job)
 
 
-def _worker_frame(k: int, t: float, path: str | None) -> _Frame:
+def _worker_frame(k: int, t: float, path: str | None) -> RenderedFrame:
     global _BUSY
     _BUSY = True
     try:
