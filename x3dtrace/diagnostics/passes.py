@@ -238,5 +238,3 @@ def _save_npy(path: Path, array: np.ndarray) -> None:
         with open(tmp, "wb") as fh:          # a file object: np.save would append ".npy"
             np.save(fh, np.ascontiguousarray(array))
     atomic_write(path, write)
-
-

@@ -233,5 +233,3 @@ def world_mesh(instances, local_meshes, n_shapes, uv_matrices) -> WorldMesh:
     return WorldMesh(np.concatenate(positions), np.concatenate(triangles),
                      np.concatenate(normals), np.concatenate(colors) if any_color else None,
                      np.concatenate(texcoords) if any_uv else None, np.concatenate(tri_shape))
-
-

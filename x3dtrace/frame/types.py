@@ -229,7 +229,6 @@ class FlattenOptions:
     shadows: str = "x3d"
 
 
-
 @dataclasses.dataclass(frozen=True)
 class WorldLines:
     """All line and point geometry of a frame in world space.

@@ -16,8 +16,6 @@ TIME_LIMIT_S = 2.0
 MEMORY_LIMIT_BYTES = 256 << 20
 
 
-
-
 #: Blank lines put before a script's code: QuickJS names every evaluated text
 #: "<input>", so a line number above this one is the script's, not the prelude's.
 CODE_OFFSET = 1000
