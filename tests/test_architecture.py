@@ -35,7 +35,9 @@ def test_import_contract_holds():
     # embreex outside the trace stage
     ("shading/equation.py", "import embreex", "embreex only in the trace stage"),
     # numba in a module that is not a kernel module
-    ("frame/camera.py", "import numba", "numba only in kernel modules"),
+    ("frame/camera.py", "import numba", "numba only in the kernel compilers"),
+    # a kernel source that needs numba to import (it must load without it)
+    ("shading/kernels.py", "from numba import njit", "numba only in the kernel compilers"),
     # a cycle inside one stage
     ("loader/scope.py", "def _later():\n    from x3dtrace.loader import xml",
      "No import cycle"),

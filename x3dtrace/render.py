@@ -35,7 +35,7 @@ from x3dtrace.shading.integrator import (
     shade_plain_into,
     shade_rays,
 )
-from x3dtrace.shading.kernels import ShadingTables
+from x3dtrace.shading.compiled import ShadingTables
 from x3dtrace.shading.overlay import draw as draw_lines
 from x3dtrace.trace.accel import MAX_REACH, Accelerator
 

@@ -32,6 +32,8 @@ from x3dtrace.model.errors import X3DError
 from x3dtrace.output.image import to_8bit
 from x3dtrace.render import PreparedFrame, RenderOptions, prepare_frame, sample_offsets
 from x3dtrace.shading import integrator
+from x3dtrace.shading.compiled import shade_surface
+from x3dtrace.shading.compiled import shading_normals as fast_normals
 from x3dtrace.shading.equation import (
     LightTerms,
     apply_fog,
@@ -41,8 +43,6 @@ from x3dtrace.shading.equation import (
     shade,
     shade_physical_into,
 )
-from x3dtrace.shading.kernels import shade_surface
-from x3dtrace.shading.kernels import shading_normals as fast_normals
 from x3dtrace.shading.surface import Surface, shading_normals, surface
 
 # -- casting rays as the renderer does ----------------------------------------------------

@@ -1,11 +1,11 @@
-"""Compiled kernels of the frame stage (numba): primary ray directions."""
+"""Compiled kernels of the frame stage (:mod:`x3dtrace.kernel`): primary ray directions."""
 
 from __future__ import annotations
 
-from numba import njit
+from x3dtrace.kernel import kernel
 
 
-@njit(nogil=True, cache=True)
+@kernel("f4[:,:] f4[:,:] f4[:] f4[:] f4[:] f4[:,:,:,:]", writes="out")
 def _perspective_directions(sx, sy, right, up, back, out):  # pragma: no cover (compiled)
     """out[r, c, k] = sx[c, k]·right + (sy[r, k]·up − back), each operation in float32
     (the numpy expression it replaces, rounded the same way, in one pass).

@@ -1,12 +1,13 @@
-"""Compiled kernels of the geometry stage (numba): connected components."""
+"""Compiled kernels of the geometry stage (:mod:`x3dtrace.kernel`): connected components."""
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from x3dtrace.kernel import kernel
 
 
-@njit(nogil=True, cache=True)
+@kernel("i8 i8[:] i8[:] -> i8[:]")
 def _union_find(n, i, j):  # pragma: no cover (compiled)
     """Union-find over the links, each root the smallest index of its tree: a parent
     is never larger than its child (hooks go larger → smaller, path halving only

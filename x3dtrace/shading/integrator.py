@@ -23,9 +23,9 @@ import numpy as np
 from x3dtrace.frame.lights import toward_light
 from x3dtrace.frame.types import FrameScene
 from x3dtrace.shading.background import background_color
+from x3dtrace.shading.compiled import ShadingTables, shade_opaque, shade_primary, shade_surface
+from x3dtrace.shading.compiled import shading_normals as fast_normals
 from x3dtrace.shading.equation import apply_fog, shade, shade_physical_into
-from x3dtrace.shading.kernels import ShadingTables, shade_opaque, shade_primary, shade_surface
-from x3dtrace.shading.kernels import shading_normals as fast_normals
 from x3dtrace.shading.surface import Differentials, alpha_at, surface
 from x3dtrace.trace.accel import Accelerator
 from x3dtrace.trace.coincident import coplanar_index

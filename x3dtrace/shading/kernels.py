@@ -1,96 +1,33 @@
-"""Compiled per-hit kernels (numba): shading normals and the lighting sum.
+"""Compiled per-hit kernels (:mod:`x3dtrace.kernel`): shading normals and the lighting sum.
 
 The readable, term-by-term implementation of the X3D lighting equation is
 :func:`x3dtrace.shading.equation.light_terms` (with :func:`x3dtrace.shading.surface.surface`);
 it is what ``probe`` prints and what the tests check against the standard.
 This module computes the same values in one pass per hit, without the
 (m, 3) temporaries numpy needs for every operation, so that shading costs
-less than casting.  ``tests/unit/shading/test_kernels.py`` holds the two to 1e-12.
+less than casting.  :mod:`x3dtrace.shading.compiled` packs a frame's arrays for them;
+``tests/unit/shading/test_kernels.py`` holds the two paths to 1e-12.
 Kernels release the GIL, so the render's worker threads shade in parallel.
+
+This file is compiled source (numba, ahead of time at install): it imports only
+numpy, math and :mod:`x3dtrace.kernel`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
-from numba import njit
 
-from x3dtrace.frame.lights import LIGHT_KINDS, kind_of
-from x3dtrace.frame.types import FrameScene
+from x3dtrace.kernel import helper, kernel
 
-#: Kernel ids the light loop branches on (each light kind's ``kernel_id``).
-_DIRECTIONAL = LIGHT_KINDS["DirectionalLight"].kernel_id
-_SPOT = LIGHT_KINDS["SpotLight"].kernel_id
-
-
-@dataclasses.dataclass(frozen=True)
-class ShadingTables:
-    """Everything the kernel reads, as contiguous arrays (built once per frame).
-
-    Lights: kind (L,) int64 (each light's ``LightKind.kernel_id``), color (L, 3),
-    intensity, ambient, radius, beam, cutoff (L,), location and direction
-    (L, 3) world, attenuation (L, 3), location_local (L, 3) and from_world
-    (L, 4, 4) for distances in the light's frame; scope (S, L) bool.
-    """
-
-    kind: np.ndarray
-    color: np.ndarray
-    intensity: np.ndarray
-    ambient: np.ndarray
-    location: np.ndarray
-    direction: np.ndarray
-    attenuation: np.ndarray
-    radius: np.ndarray
-    beam: np.ndarray
-    cutoff: np.ndarray
-    from_world: np.ndarray
-    location_local: np.ndarray
-    scope: np.ndarray
-
-    @staticmethod
-    def of(frame: FrameScene) -> "ShadingTables":
-        lights = frame.lights
-        f = lambda get, shape: np.ascontiguousarray(  # noqa: E731
-            np.array([get(li) for li in lights], np.float64).reshape(shape))
-        n = len(lights)
-        from_world = f(lambda li: li.light_from_world, (n, 4, 4))
-        location = f(lambda li: li.location, (n, 3))
-        local = np.einsum("lij,lj->li", from_world[:, :3, :3], location) + from_world[:, :3, 3] \
-            if n else np.zeros((0, 3))
-        return ShadingTables(
-            np.array([kind_of(li).kernel_id for li in lights], np.int64), f(lambda li: li.color, (n, 3)),
-            f(lambda li: li.intensity, (n,)), f(lambda li: li.ambient, (n,)), location,
-            f(lambda li: li.direction, (n, 3)), f(lambda li: li.attenuation, (n, 3)),
-            f(lambda li: li.radius, (n,)), f(lambda li: li.beam_width, (n,)),
-            f(lambda li: li.cutoff, (n,)), from_world, np.ascontiguousarray(local),
-            np.ascontiguousarray(frame.light_scope))
+#: Light kinds the light loop branches on: each ``LightKind.kernel_id`` of
+#: :data:`x3dtrace.frame.lights.LIGHT_KINDS` (a test holds the two equal).
+DIRECTIONAL, POINT, SPOT = 0, 1, 2
+_DIRECTIONAL, _SPOT = DIRECTIONAL, SPOT
 
 
-def shading_normals(frame: FrameScene, directions, tri, u, v, ng) -> np.ndarray:
-    """Compiled :func:`x3dtrace.shading.surface.shading_normals`: (k, 3) unit normals."""
-    out = np.empty((len(tri), 3))
-    _normals(directions, tri, u, v, ng, frame.mesh.normals, frame.mesh.tri_shape,
-             frame.materials.solid, out)
-    return out
-
-
-def shade_surface(frame: FrameScene, tables: ShadingTables, s,
-                  visibility: np.ndarray | None = None) -> np.ndarray:
-    """Compiled :func:`x3dtrace.shading.equation.shade`: linear RGB (k, 3) of a Surface."""
-    out = np.empty((len(s.shape), 3))
-    n_lights = len(tables.kind)
-    vis = visibility if visibility is not None else np.ones((1, n_lights))   # all visible
-    share = np.array([light.shadow_intensity if light.shadows else 0.0
-                      for light in frame.lights], np.float64).reshape(n_lights)
-    _shade(s.points, s.normals, s.view, s.shape, s.lit, s.diffuse, s.specular, s.emissive,
-           s.ambient, s.shininess, s.occlusion, tables.kind, pack_lights(tables, share),
-           tables.scope, np.ascontiguousarray(vis, np.float64), out)
-    return out
-
-
-@njit(nogil=True, inline="always")
+@helper(inline=True)
 def _normal_at(i, t, dx, dy, dz, u, v, ng, normals, two_sided):  # pragma: no cover
     """Unit shading normal of hit i on triangle t: barycentric blend of the corner
     normals (fallback: the geometric normal), turned to the viewer if two-sided."""
@@ -116,7 +53,7 @@ def _normal_at(i, t, dx, dy, dz, u, v, ng, normals, two_sided):  # pragma: no co
     return nx, ny, nz
 
 
-@njit(nogil=True, cache=True)
+@kernel("f8[:,:] i8[:] f8[:] f8[:] f8[:,:] f8[:,:,:] i8[:] b1[:] f8[:,:]", writes="out")
 def _normals(dirs, tri, u, v, ng, normals, tri_shape, m_solid, out):  # pragma: no cover
     for i in range(tri.shape[0]):
         t = tri[i]
@@ -125,31 +62,12 @@ def _normals(dirs, tri, u, v, ng, normals, tri_shape, m_solid, out):  # pragma: 
         out[i, 0], out[i, 1], out[i, 2] = nx, ny, nz
 
 
-# Packed light table (one row per light), so the inlined light loop takes few arguments.
+# Packed light table (built by x3dtrace.shading.compiled.pack_lights) (one row per light), so the inlined light loop takes few arguments.
 _COLOR, _INTENSITY, _AMBIENT, _LOCATION, _DIRECTION, _ATTEN = 0, 3, 4, 5, 8, 11
 _RADIUS, _BEAM, _CUTOFF, _FROM_WORLD, _LOCAL, _SHADOW, _WIDTH = 14, 15, 16, 17, 29, 32, 33
 
 
-def pack_lights(tables: ShadingTables, shadow_share: np.ndarray) -> np.ndarray:
-    """(L, _WIDTH) float64: each light's fields in one row (see the _COLOR… offsets)."""
-    n = len(tables.kind)
-    lf = np.zeros((n, _WIDTH))
-    lf[:, _COLOR:_COLOR + 3] = tables.color
-    lf[:, _INTENSITY] = tables.intensity
-    lf[:, _AMBIENT] = tables.ambient
-    lf[:, _LOCATION:_LOCATION + 3] = tables.location
-    lf[:, _DIRECTION:_DIRECTION + 3] = tables.direction
-    lf[:, _ATTEN:_ATTEN + 3] = tables.attenuation
-    lf[:, _RADIUS] = tables.radius
-    lf[:, _BEAM] = tables.beam
-    lf[:, _CUTOFF] = tables.cutoff
-    lf[:, _FROM_WORLD:_FROM_WORLD + 12] = tables.from_world[:, :3, :].reshape(n, 12)
-    lf[:, _LOCAL:_LOCAL + 3] = tables.location_local
-    lf[:, _SHADOW] = shadow_share
-    return lf
-
-
-@njit(nogil=True, inline="always")
+@helper(inline=True)
 def _light_sum(s, nx, ny, nz, vx, vy, vz, px, py, pz, odr, odg, odb, osr, osg, osb, oar, oag,
                oab, exponent, vis, vi, lk, lf, scope):  # pragma: no cover (compiled)
     """Σ over lights of on·att·spot·IL·(amb + dif + spec) at one point (X3D-NOTES 1.1).
@@ -215,7 +133,8 @@ def _light_sum(s, nx, ny, nz, vx, vy, vz, px, py, pz, odr, odg, odb, osr, osg, o
     return r, g, b
 
 
-@njit(nogil=True, cache=True)
+@kernel("f8[:,:] f8[:,:] f8[:,:] i8[:] b1[:] f8[:,:] f8[:,:] f8[:,:] f8[:,:] f8[:] f8[:] "
+        "i8[:] f8[:,:] b1[:,:] f8[:,:] f8[:,:]", writes="out")
 def _shade(points, normals, view, shape, lit, diffuse, specular, emissive, ambient, shininess,
            occlusion, lk, lf, scope, vis, out):  # pragma: no cover (compiled)
     vstep = 1 if vis.shape[0] > 1 else 0      # one row: the same visibility for all
@@ -235,23 +154,8 @@ def _shade(points, normals, view, shape, lit, diffuse, specular, emissive, ambie
             out[i, 0], out[i, 1], out[i, 2] = diffuse[i, 0], diffuse[i, 1], diffuse[i, 2]
 
 
-def shade_opaque(frame: FrameScene, tables: ShadingTables, points, directions, tri, u, v, ng,
-                 out: np.ndarray) -> None:
-    """The whole per-hit pipeline in one compiled pass, for frames without textures,
-    translucency, shadows or fog: normals, Color or material, lights.
-
-    directions : (k, 3) ray directions of any length (float32 or float64);
-    out : (k, 3) float64 written in place.  Same values as surface + shade.
-    """
-    mesh, mat = frame.mesh, frame.materials
-    colors = mesh.colors if mesh.colors is not None else np.zeros((0, 3, 4))
-    lf = pack_lights(tables, np.zeros(len(tables.kind)))
-    _shade_opaque(points, directions, tri, u, v, ng, mesh.normals, colors, mesh.tri_shape,
-                  mat.diffuse, mat.specular, mat.emissive, mat.ambient, mat.shininess, mat.lit,
-                  mat.solid, mat.has_color, tables.kind, lf, tables.scope, out)
-
-
-@njit(nogil=True, cache=True)
+@kernel("f8[:,:] f4[:,:] i8[:] f8[:] f8[:] f8[:,:] f8[:,:,:] f8[:,:,:] i8[:] f8[:,:] f8[:,:] "
+        "f8[:,:] f8[:] f8[:] b1[:] b1[:] b1[:] i8[:] f8[:,:] b1[:,:] f8[:,:]", writes="out")
 def _shade_opaque(points, dirs, tri, u, v, ng, normals, colors, tri_shape, m_diffuse,
                   m_specular, m_emissive, m_ambient, m_shininess, m_lit, m_solid, m_has_color,
                   lk, lf, scope, out):  # pragma: no cover (compiled)
@@ -286,38 +190,14 @@ def _shade_opaque(points, dirs, tri, u, v, ng, normals, colors, tri_shape, m_dif
             out[i, 0], out[i, 1], out[i, 2] = odr, odg, odb
 
 
-def shade_primary(frame: FrameScene, tables: ShadingTables, hits, directions, origins,
-                  offset: int, out_color, out_alpha, out_tri, out_depth,
-                  sky: np.ndarray | None) -> np.ndarray:
-    """Classify and shade the first hits of primary rays straight into the image.
-
-    hits : :meth:`Accelerator.intersect_dense` output (every ray of the batch, misses
-    with geom −1); directions (n, 3) float32; origins (n, 3) float64 or None (all
-    from the camera).  Every pixel ``offset + i`` of the batch is written: misses and
-    culled rays get alpha 0, triangle −1, depth inf and, if ``sky`` (3,) float64 is
-    given, that colour (otherwise their colour is left as the caller filled it).
-    Hits nearer than the near plane or on the back face of a solid shape are *not*
-    shaded; their ray indices (n_culled,) int64 are returned for the general path.
-    Same values as :func:`shade_opaque`.
-    """
-    t, tri, geom, u, v, ng = hits
-    mesh, mat = frame.mesh, frame.materials
-    colors = mesh.colors if mesh.colors is not None else np.zeros((0, 3, 4))
-    lf = pack_lights(tables, np.zeros(len(tables.kind)))
-    culled = np.empty(len(t), np.int64)
-    o = origins if origins is not None else np.zeros((0, 3))
-    depth = out_depth if out_depth is not None else np.zeros(0)
-    fill = np.zeros(0) if sky is None else np.asarray(sky, np.float64).reshape(3)
-    n_culled = _shade_primary(t, tri, geom, u, v, ng, directions, o, frame.camera.position,
-                              frame.camera.near, mesh.normals, colors, mesh.tri_shape,
-                              mat.diffuse, mat.specular, mat.emissive, mat.ambient,
-                              mat.shininess, mat.lit, mat.solid, mat.has_color, tables.kind, lf,
-                              tables.scope, fill, offset, out_color, out_alpha, out_tri, depth,
-                              culled)
-    return culled[:n_culled]
+_PRIMARY_INPUTS = ("f4[:] i4[:] i4[:] f4[:] f4[:] f4[:,:] f4[:,:] f8[:,:] f8[:] f8 f8[:,:,:] "
+                   "f8[:,:,:] i8[:] f8[:,:] f8[:,:] f8[:,:] f8[:] f8[:] b1[:] b1[:] b1[:] i8[:] "
+                   "f8[:,:] b1[:,:] f8[:] i8")
 
 
-@njit(nogil=True, cache=True)
+@kernel(_PRIMARY_INPUTS + " f4[:,:] f4[:] i4[:] f8[:] i8[:] -> i8",   # the image's float32 planes
+        _PRIMARY_INPUTS + " f8[:,:] f8[:] i8[:] f8[:] i8[:] -> i8",   # float64 ones
+        writes=("out_color", "out_alpha", "out_tri", "out_depth", "culled"))
 def _shade_primary(t_hit, tri, geom, u, v, ng, dirs, origins, eye, near, normals, colors,
                    tri_shape, m_diffuse, m_specular, m_emissive, m_ambient, m_shininess, m_lit,
                    m_solid, m_has_color, lk, lf, scope, sky, offset, out_color, out_alpha,
@@ -388,14 +268,3 @@ def _shade_primary(t_hit, tri, geom, u, v, ng, dirs, origins, eye, near, normals
         if have_depth:
             out_depth[k] = math.inf
     return n_culled
-
-
-def shade_hits(frame: FrameScene, tables: ShadingTables, points: np.ndarray,
-               directions: np.ndarray, tri: np.ndarray, u: np.ndarray, v: np.ndarray,
-               ng: np.ndarray) -> np.ndarray:
-    """Linear RGB (k, 3) of hits, lit without shadow rays (normals, surface, lights)."""
-    from x3dtrace.shading.surface import surface
-
-    normals = shading_normals(frame, directions, tri, u, v, ng)
-    s = surface(frame, points, directions, tri, u, v, ng, normals=normals)
-    return shade_surface(frame, tables, s)

@@ -1,4 +1,4 @@
-"""Compiled texture lookups (numba): the pixel footprint and the trilinear filter.
+"""Compiled texture lookups (:mod:`x3dtrace.kernel`): the pixel footprint and the trilinear filter.
 
 The readable versions are :func:`x3dtrace.shading.surface.footprint` and
 :meth:`x3dtrace.textures.texture.Texture.sample`; these compute the same values one hit
@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from x3dtrace.kernel import helper, kernel
 
 
 def pack_levels(levels) -> tuple:
@@ -38,14 +39,14 @@ def trilinear(packed: tuple, channels: int, st: np.ndarray, footprint: np.ndarra
     return out
 
 
-@njit(nogil=True, inline="always")
+@helper(inline=True)
 def _wrap(x, n, repeat):  # pragma: no cover - compiled
     if repeat:
         return x % n
     return min(max(x, 0), n - 1)
 
 
-@njit(nogil=True)
+@helper
 def _bilinear_into(data, base, h, w, c, s, t, repeat_s, repeat_t, out, i,
                    weight, add):  # pragma: no cover - compiled
     """out[i] (= or +=) weight × bilinear lookup of one level (textures._bilinear)."""
@@ -79,7 +80,7 @@ def _bilinear_into(data, base, h, w, c, s, t, repeat_s, repeat_t, out, i,
             out[i, k] = value
 
 
-@njit(nogil=True)
+@kernel("f8[:] i8[:] i8[:] i8[:] i8 f8[:,:] f8[:] b1 b1 b1 f8[:,:]", writes="out")
 def _trilinear(data, offsets, heights, widths, c, st, footprint, has_footprint, repeat_s,
                repeat_t, out):  # pragma: no cover - compiled
     levels = len(offsets)
@@ -122,7 +123,8 @@ def footprint(positions, triangles, texcoords, tri, points, origins, directions,
     return out
 
 
-@njit(nogil=True)
+@kernel("f8[:,:] i8[:,:] f8[:,:,:] i8[:] f8[:,:] f8[:,:] f8[:,:] f8[:] f8[:] f8[:] f8[:] f8[:]",
+        writes="out")
 def _footprint(positions, triangles, texcoords, tri, points, origins, directions, do_dx,
                do_dy, dd_dx, dd_dy, out):  # pragma: no cover - compiled
     e1 = np.empty(3)

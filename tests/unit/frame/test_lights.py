@@ -33,6 +33,7 @@ def test_kind_names_and_kernel_ids_are_unique():
     assert len({k.kernel_id for k in kinds}) == len(kinds)
     assert kernels._DIRECTIONAL == lights.LIGHT_KINDS["DirectionalLight"].kernel_id
     assert kernels._SPOT == lights.LIGHT_KINDS["SpotLight"].kernel_id
+    assert kernels.POINT == lights.LIGHT_KINDS["PointLight"].kernel_id
 
 
 def _light_node(body):

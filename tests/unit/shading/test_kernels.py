@@ -49,7 +49,7 @@ def test_compiled_equals_numpy_in_float64():
     from x3dtrace.render import sample_offsets
     from x3dtrace.shading.equation import shade
     from x3dtrace.shading.integrator import trace
-    from x3dtrace.shading.kernels import ShadingTables, shade_surface, shading_normals
+    from x3dtrace.shading.compiled import ShadingTables, shade_surface, shading_normals
     from x3dtrace.shading.surface import shading_normals as reference_normals
     from x3dtrace.shading.surface import surface
     from x3dtrace.trace.accel import Accelerator
