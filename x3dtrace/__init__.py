@@ -4,22 +4,31 @@
 >>> scene = x3dtrace.load("scenes/cube.x3d")
 >>> image = scene.render(320, 240, spp=4)          # (240, 320, 3) float32, linear
 >>> x3dtrace.save_png(image, "cube.png")
+>>> x3dtrace.render_many(["a.x3d", "b.x3d"], "out/{stem}.png", 320, 240)   # [StillResult, …]
 
-The public API is the names in ``__all__``; the diagnostics and sequence functions
-among them are imported on first use, so ``import x3dtrace`` loads only the
-pipeline.  Everything else lives in the stage folders (docs/ARCHITECTURE.md).
+The public API is the names in ``__all__``.  ``import x3dtrace`` loads only the
+version and the error types: every other public name (the pipeline behind
+:func:`load` included) is imported on first use (PEP 562), and so is a stage
+module reached as an attribute (``x3dtrace.render``), so a command that needs
+no renderer never imports one.  Everything else lives in the stage folders
+(docs/ARCHITECTURE.md).
 """
 
 import importlib
 
 from x3dtrace._version import __version__
 from x3dtrace.model.errors import FileLoc, X3DError, X3DWarning
-from x3dtrace.options import RenderOptions
-from x3dtrace.output.image import save_png, to_8bit
-from x3dtrace.scene import Scene, load, loads
 
 #: Public names imported on first use: name → module that defines it.
 _LAZY = {
+    "RenderOptions": "x3dtrace.options",
+    "Scene": "x3dtrace.scene",
+    "load": "x3dtrace.scene",
+    "loads": "x3dtrace.scene",
+    "save_png": "x3dtrace.output.image",
+    "to_8bit": "x3dtrace.output.image",
+    "render_many": "x3dtrace.output.stills",
+    "StillResult": "x3dtrace.output.stills",
     "render_pass": "x3dtrace.diagnostics.passes",
     "render_passes": "x3dtrace.diagnostics.passes",
     "render_analytic": "x3dtrace.diagnostics.analytic",
@@ -30,16 +39,25 @@ _LAZY = {
     "render_sequence": "x3dtrace.output.sequence",
 }
 
-__all__ = ["__version__", "FileLoc", "RenderOptions", "Scene", "X3DError", "X3DWarning", "load",
-           "loads", "save_png", "to_8bit", *_LAZY]
+#: Modules and packages of x3dtrace that ``x3dtrace.NAME`` imports on first use.
+_SUBMODULES = frozenset({
+    "animation", "cli", "commands", "diagnostics", "frame", "geometry", "loader", "model",
+    "options", "output", "render", "scene", "shading", "testing", "textures", "trace"})
+
+__all__ = ["__version__", "FileLoc", "X3DError", "X3DWarning", *_LAZY]
 
 
 def __getattr__(name: str):
     module = _LAZY.get(name)
-    if module is None:
+    if module is not None:
+        value = getattr(importlib.import_module(module), name)
+    elif name in _SUBMODULES:
+        value = importlib.import_module(f"{__name__}.{name}")
+    else:
         raise AttributeError(f"module 'x3dtrace' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
+    globals()[name] = value               # later look-ups skip __getattr__
+    return value
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | _SUBMODULES)

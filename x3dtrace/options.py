@@ -13,18 +13,81 @@ reads it:
 * :meth:`RenderOptions.pixel_options` is every field that can change a pixel (not
   ``pixels=False``): the cluster's task keys hash it (:func:`x3dtrace.output.cluster.options_digest`);
 * ``choices`` are checked when a RenderOptions is made.
+
+This module is light on purpose: it imports nothing of the pipeline at the top (the
+CLI builds a command's flags from it before the command runs, and ``--help`` or
+``compare A.png B.png`` need no renderer), so the two values it shares with lower
+stages are spelt here and held equal to theirs by
+``tests/unit/commands/test_light_commands.py``.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
+import os
 from collections.abc import Callable, Sequence
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from x3dtrace.frame.types import DEFAULT_TOLERANCE_PX, FlattenOptions
 from x3dtrace.model.errors import X3DError
-from x3dtrace.textures.texture import FILTERS
+
+if TYPE_CHECKING:
+    from x3dtrace.frame.types import FlattenOptions
+
+#: :data:`x3dtrace.geometry.tessellate.DEFAULT_TOLERANCE_PX` (the flatten stage's default).
+DEFAULT_TOLERANCE_PX = 0.1
+#: :data:`x3dtrace.textures.texture.FILTERS`.
+TEXTURE_FILTERS = ("trilinear", "xite")
+
+
+# -- how many threads: the CPUs this process may use -------------------------------------------
+#: The cgroup file system; a CPU quota is read from ``cpu.max`` (v2: "QUOTA PERIOD", or
+#: "max PERIOD" for none) or ``cpu/cpu.cfs_quota_us`` and ``cpu/cpu.cfs_period_us``
+#: (v1: quota −1 for none).  A module global so tests can point it at fake files.
+CGROUP_ROOT = Path("/sys/fs/cgroup")
+
+
+def _read_ints(*paths: Path) -> list[int] | None:
+    """The whitespace-separated numbers of the files ("max" reads as −1); None when a file
+    is missing or unreadable or holds something else."""
+    values = []
+    try:
+        for path in paths:
+            values += [-1 if word == "max" else int(word) for word in path.read_text().split()]
+    except (OSError, ValueError):
+        return None
+    return values
+
+
+def cgroup_cpu_quota(root: Path | None = None) -> float | None:
+    """CPUs' worth of time the process's cgroup may use (quota / period, e.g. 1.5), or None
+    when no quota is set or none can be read.  Looks at ``root`` (default
+    :data:`CGROUP_ROOT`), the cgroup a container sees as its own; v2 first, then v1."""
+    root = CGROUP_ROOT if root is None else Path(root)
+    for values in (_read_ints(root / "cpu.max"),
+                   _read_ints(root / "cpu" / "cpu.cfs_quota_us",
+                              root / "cpu" / "cpu.cfs_period_us")):
+        if values is not None and len(values) == 2:
+            quota, period = values
+            if quota > 0 and period > 0:
+                return quota / period
+    return None
+
+
+def available_cpus() -> int:
+    """The CPUs this process may use: its affinity mask (``os.sched_getaffinity``, else
+    ``os.cpu_count()``), capped by a cgroup CPU quota rounded up (1.5 CPUs of quota → 2
+    threads, which can spend all of it); at least 1.  The default of ``--threads``."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):            # not Linux (macOS, Windows)
+        cpus = os.cpu_count() or 1
+    quota = cgroup_cpu_quota()
+    if quota is not None:
+        cpus = min(cpus, math.ceil(quota))
+    return max(1, cpus)
 
 
 # -- parsers of option values (argparse ``type``s) ----------------------------------------------
@@ -95,8 +158,10 @@ class RenderOptions:
               "size on screen)", type=positive_int)
     tolerance_px: float = option(DEFAULT_TOLERANCE_PX, "silhouette error target, in pixels, "
                                  "of the adaptive tessellation", type=float, cli=False)
-    threads: int = option(2, "worker threads per image; the pixels do not depend on it "
-                             "(default %(default)s)", type=positive_int, pixels=False)
+    threads: int = option(available_cpus(), "worker threads per image; the pixels do not "
+                                            "depend on it (default: the CPUs this process "
+                                            "may use (%(default)s here))",
+                          type=positive_int, pixels=False)
     tile_rays: int = option(1 << 16, "rays per tile (the unit of work of a thread)",
                             type=positive_int, cli=False, pixels=False)
     max_layers: int = option(16, "surfaces a ray may pass (culled back faces) before it stops",
@@ -116,7 +181,7 @@ class RenderOptions:
     texture_filter: str = option(
         "trilinear", "trilinear mip-mapping (default) or the filter of X_ITE's reference "
                      "renders (point-decimated mip levels, GL NEAREST_MIPMAP_LINEAR; it "
-                     "aliases), for comparing with them", choices=FILTERS)
+                     "aliases), for comparing with them", choices=TEXTURE_FILTERS)
     shadows: str = option("x3d", "which lights cast ray-traced shadows: those with shadows "
                                  "TRUE (x3d, default), every light, or none",
                           choices=("x3d", "all", "none"))
@@ -133,6 +198,8 @@ class RenderOptions:
 
     def flatten_options(self) -> FlattenOptions:
         """The flatten stage's options: every field FlattenOptions has by the same name."""
+        from x3dtrace.frame.types import FlattenOptions
+
         mine = {f.name for f in dataclasses.fields(self)}
         return FlattenOptions(**{f.name: getattr(self, f.name)
                                  for f in dataclasses.fields(FlattenOptions) if f.name in mine})

@@ -1,33 +1,41 @@
-"""The public facade: ``load(path)`` → :class:`Scene`, ``scene.render(w, h)``."""
+"""The public facade: ``load(path)`` → :class:`Scene`, ``scene.render(w, h)``.
+
+Loading a scene needs the loader and the animation stage only: the renderer
+(:mod:`x3dtrace.render`, and the frame, trace and shading stages below it) is
+imported by the first :meth:`Scene.render_result`, so ``probe --field`` and the
+other commands that only read a scene never load it.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from x3dtrace.animation import events
-from x3dtrace.frame.appearance import texture_files
-from x3dtrace.frame.shapes import TessellationCache
 from x3dtrace.loader.xml import LoadOptions, load_file, load_string
 from x3dtrace.model.nodes import SceneGraph
-from x3dtrace.render import AcceleratorCache, RenderOptions, RenderResult, render_frame
 from x3dtrace.textures.texture import TextureCache
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from x3dtrace.render import RenderResult
 
 
 class Scene:
     """A loaded X3D scene.  Rendering never changes it; frames are independent.
 
     It keeps a tessellation cache keyed by immutable values, so rendering many
-    frames of an animation re-tessellates only the geometry that changed.
+    frames of an animation re-tessellates only the geometry that changed (made,
+    with the accelerator cache, by the first render).
     """
 
     def __init__(self, graph: SceneGraph, allow_outside=()):
         events.check(graph)
         self.graph = graph
-        self._cache = TessellationCache()
+        self._cache = None            # TessellationCache, on first render
         self._textures = TextureCache()
-        self._accels = AcceleratorCache()
+        self._accels = None           # AcceleratorCache, on first render
         base = Path(graph.path).resolve().parent if graph.path != "<string>" else Path.cwd()
         self.resource_roots = (str(base),) + tuple(str(Path(p).resolve()) for p in allow_outside)
 
@@ -42,6 +50,8 @@ class Scene:
         resolved as rendering resolves it (:func:`x3dtrace.frame.appearance.texture_files`,
         with :attr:`resource_roots`), as :class:`~x3dtrace.model.urls.FileRead`s (file,
         URL, file:line, node, field), loader's first."""
+        from x3dtrace.frame.appearance import texture_files
+
         return list(self.graph.files) + texture_files(self.graph, self.resource_roots)
 
     def files(self, reads: list | None = None) -> list[Path]:
@@ -60,6 +70,11 @@ class Scene:
     def render_result(self, width: int, height: int, spp: int = 1, time: float = 0.0,
                       **options) -> RenderResult:
         """Render with full detail: colour, coverage, the flattened frame, timings."""
+        from x3dtrace.frame.shapes import TessellationCache
+        from x3dtrace.render import AcceleratorCache, RenderOptions, render_frame
+
+        if self._cache is None:
+            self._cache, self._accels = TessellationCache(), AcceleratorCache()
         options.setdefault("resource_roots", self.resource_roots)
         opts = RenderOptions(spp=spp, **options)
         return render_frame(self.graph, width, height, time, opts, self._cache, self._textures,

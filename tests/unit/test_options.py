@@ -15,7 +15,7 @@ from x3dtrace import X3DError
 from x3dtrace.cli import build_parser, main
 from x3dtrace.commands import options as command_options
 from x3dtrace.frame.types import FlattenOptions
-from x3dtrace.options import RenderOptions, cli_fields, flag_of, option
+from x3dtrace.options import RenderOptions, available_cpus, cli_fields, flag_of, option
 from x3dtrace.output import cluster
 from x3dtrace.output.sequence import SequenceJob
 
@@ -92,7 +92,7 @@ def test_per_command_defaults_are_kept():
     assert defaults("probe", "s.x3d", "--pixel", "0", "0").spp == 1
     assert defaults("compare", "a.png", "b.png").spp == 1
     assert defaults("bench", "s.x3d").spp == 1
-    assert defaults("render", "s.x3d").threads == 2 == RenderOptions().threads
+    assert defaults("render", "s.x3d").threads == available_cpus() == RenderOptions().threads
     args = defaults("compare", "a.png", "b.png")
     assert command_options.render_kwargs(args) == {
         f.name: f.default for f in cli_fields() if f.name != "spp"}

@@ -19,6 +19,10 @@ from pathlib import Path
 
 from x3dtrace.commands.options import add_allow_outside, add_render_options, render_kwargs
 
+#: :data:`x3dtrace.loader.xml.SCENE_SUFFIXES`, spelt here so that comparing two images
+#: imports no loader (tests/unit/commands/test_light_commands.py holds the two equal).
+SCENE_SUFFIXES = (".x3d", ".x3dv", ".wrl", ".x3dz", ".x3dvz", ".wrz", ".gz")
+
 
 def _levels(text: str) -> int:
     try:
@@ -59,8 +63,6 @@ def run(args) -> int:
         load_image,
         write_heatmap,
     )
-    from x3dtrace.diagnostics.numbers import jsonable
-    from x3dtrace.loader.xml import SCENE_SUFFIXES
     from x3dtrace.model.errors import X3DError
 
     a_path, b_path = Path(args.a), Path(args.b)
@@ -72,7 +74,7 @@ def run(args) -> int:
     report = {"a": str(a_path), "b": str(b_path), "mode": "scene" if scene_mode else "images",
               "size": [width, height], "tolerance": args.tolerance,
               "max_fraction": args.max_fraction, "region": args.region}
-    if scene_mode:
+    if scene_mode:                                   # only now: the loader and the renderer
         from x3dtrace.scene import load
 
         scene = load(a_path, allow_outside=args.allow_outside)
@@ -95,6 +97,8 @@ def run(args) -> int:
     status = 0 if passed else 1
     report.update(passed=passed, exit_status=status, diff=args.diff)
     if args.json:
+        from x3dtrace.diagnostics.numbers import jsonable
+
         print(json.dumps(jsonable(report), allow_nan=False))
         return status
     if scene_mode:

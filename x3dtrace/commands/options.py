@@ -49,9 +49,18 @@ def add_allow_outside(p) -> None:
 
 
 def add_scene_options(p: argparse.ArgumentParser, spp_default: int = 4,
-                      size_default=(640, 480), overrides: dict | None = None) -> None:
-    """SCENE, --size, --allow-outside and the render flags (:func:`add_render_options`)."""
-    p.add_argument("scene", type=Path, help="X3D file (XML encoding)")
+                      size_default=(640, 480), overrides: dict | None = None,
+                      many: bool = False) -> None:
+    """SCENE, --size, --allow-outside and the render flags (:func:`add_render_options`).
+
+    many : take one or more scenes (``args.scenes``, a list) instead of one
+    (``args.scene``)."""
+    if many:
+        p.add_argument("scenes", nargs="+", type=Path, metavar="SCENE",
+                       help="X3D files (XML or Classic VRML encoding), rendered one after "
+                            "the other in this process")
+    else:
+        p.add_argument("scene", type=Path, help="X3D file (XML or Classic VRML encoding)")
     p.add_argument("--size", type=size, default=size_default,
                    help=f"WIDTHxHEIGHT (default {size_default[0]}x{size_default[1]})")
     add_render_options(p, spp_default, overrides)

@@ -5,22 +5,26 @@ correct renderers agree to a level or two), Sphere/Cone/Cylinder (whose
 tessellations differ between renderers, reported apart), and only pixels that
 both images cover count (the reference's coverage is read as "differs from
 the background").
+
+Comparing two image files needs numpy and pillow only: the renderer is imported
+by :func:`compare_scene`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from PIL import UnidentifiedImageError
 
 from x3dtrace.diagnostics import metrics
-from x3dtrace.geometry.tessellate import CURVED
 from x3dtrace.model.errors import FileLoc, X3DError
 from x3dtrace.output.image import load_png, to_8bit, write_image
-from x3dtrace.render import background_image
-from x3dtrace.scene import Scene
+
+if TYPE_CHECKING:
+    from x3dtrace.scene import Scene
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,6 +41,9 @@ def compare_scene(scene: Scene, reference_path, time: float = 0.0, tolerance: in
                   spp: int = 1, **options) -> SceneComparison:
     """Render ``scene`` at the reference's size (``spp`` and ``options``: RenderOptions
     keywords) and split the errors as the module docstring says."""
+    from x3dtrace.geometry.tessellate import CURVED
+    from x3dtrace.render import background_image
+
     ref = load_png(reference_path)
     h, w = ref.shape[:2]
     result = scene.render_result(w, h, spp=spp, time=time, **options)

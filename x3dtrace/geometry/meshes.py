@@ -58,7 +58,6 @@ from __future__ import annotations
 
 import math
 
-import mapbox_earcut
 import numpy as np
 
 from x3dtrace.geometry.kernels import _union_find
@@ -328,6 +327,8 @@ def _triangulate_nonconvex(pts, cvert, fstart, flen, tri_c, tri_f, face_unit, fa
     # Concave polygons of five or more corners: ear clipping, one at a time.
     big = np.flatnonzero((L >= 5) & (n_reflex > 0))
     if big.size:
+        import mapbox_earcut  # imported by the first such polygon
+
         n = face_unit[faces[big]]
         axis = np.eye(3)[np.argmin(np.abs(n), axis=1)]
         u, _ = _normalize(_cross(n, axis))

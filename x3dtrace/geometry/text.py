@@ -63,7 +63,6 @@ import math
 import os
 from pathlib import Path
 
-import mapbox_earcut
 import numpy as np
 
 from x3dtrace.geometry.mesh import LocalMesh
@@ -210,6 +209,8 @@ def triangulate_contours(contours) -> tuple[np.ndarray, np.ndarray]:
     A contour inside an even number of others is an outer boundary, inside an
     odd number a hole of the smallest contour around it.
     """
+    import mapbox_earcut  # imported by the first Text
+
     rings = [c for c in (_clean(np.asarray(c, np.float64)) for c in contours) if len(c) >= 3]
     areas = np.array([_signed_area(c) for c in rings])
     rings = [c for c, a in zip(rings, areas) if abs(a) > 0]
