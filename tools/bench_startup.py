@@ -8,7 +8,9 @@ Every figure is the wall time of a whole process (``sys.executable -c`` or the
 runs; the two sides of every ratio are measured in the same invocation, their
 runs interleaved (A B A B …) so a drift in the load of the shared machine hits
 both.  Each command runs once untimed first, with ``-X importtime``
-(PYTHONPROFILEIMPORTTIME), to list the heavy modules it imports.  Stills are
+(PYTHONPROFILEIMPORTTIME), to list the heavy modules it imports.  Processes run
+in a user's environment: PYTHONDONTWRITEBYTECODE is removed (with it, every process
+compiles every module from source).  Stills are
 ``--size 512x512 --spp 1`` unless said otherwise.  Acceptance targets in [brackets].
 
 1. Cold ÷ warm first render, per kind of scene (untextured: scenes/cube.x3d;
@@ -28,8 +30,9 @@ both.  Each command runs once untimed first, with ``-X importtime``
 4. The cube at 1024², spp 1: ``--threads 1`` ÷ the default threads, whole
    processes and in-process (``scene.render``, median of ≥ 5) [≥ 1.7 on 2 cores].
 5. Eight course scenes in one ``x3dtrace render A B … -o DIR/{stem}.png``
-   ÷ the sum of their in-process load + render + PNG times in a warm process
-   [≤ 1.3]; a shell loop (one process per scene) for contrast.
+   (the CLI's default size and spp, what a user runs) ÷ the sum of their
+   in-process load + render + PNG times in a warm process [≤ 1.3]; a shell loop
+   (one process per scene) for contrast.
 6. ``x3dtrace animate`` of animacoes/danca and animacoes/voltas (textured),
    192 frames each (8 s at 24 fps), 320x240, spp 1: frames/s serial and
    ``--jobs 2`` [jobs ≥ serial].  The warm-up renders 2 frames.
@@ -64,6 +67,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CUBE = ROOT / "scenes" / "cube.x3d"
 COURSE = ROOT.parent / "shared" / "scenes" / "renderizador" / "3D"
 STILL = ["--size", "512x512", "--spp", "1"]
+#: What ``x3dtrace render`` does with no options (section 5 times what a user runs).
+DEFAULT_W, DEFAULT_H, DEFAULT_SPP = 640, 480, 4
 HEAVY = ("numba", "embreex", "dask", "quickjs", "fontTools", "matplotlib", "trimesh")
 TIMEOUT_S = 900
 #: Section 5: eight course scenes, still (no TimeSensor), of every kind the course has.
@@ -89,8 +94,12 @@ def x3dtrace_command() -> list[str]:
 
 
 def base_env(**extra) -> dict:
+    """A user's environment: no import profiling, no forced kernel route, and Python's
+    bytecode cache on (PYTHONDONTWRITEBYTECODE, set in some sandboxes, makes every
+    process compile every module from source: ~0.1 s that a user's Python doesn't pay)."""
     env = {k: v for k, v in os.environ.items()
-           if k not in ("PYTHONPROFILEIMPORTTIME", "NUMBA_CACHE_DIR", "X3DTRACE_KERNELS")}
+           if k not in ("PYTHONPROFILEIMPORTTIME", "NUMBA_CACHE_DIR", "X3DTRACE_KERNELS",
+                        "PYTHONDONTWRITEBYTECODE")}
     env.update({k: str(v) for k, v in extra.items()})
     return env
 
@@ -618,13 +627,14 @@ def section5(ctx) -> dict:
         return {"skipped": f"no course scenes at {COURSE}"}
     if len(paths) < len(COURSE_STILLS):
         out(f"(only {len(paths)} of the {len(COURSE_STILLS)} scenes are present)")
-    out(f"scenes: {', '.join(p.stem for p in paths)} ({' '.join(STILL)})")
+    out(f"scenes: {', '.join(p.stem for p in paths)} (the CLI defaults: "
+        f"{DEFAULT_W}x{DEFAULT_H}, spp {DEFAULT_SPP})")
     cli = x3dtrace_command()
     multi_dir = tmp / "s5_multi"
     loop_dir = tmp / "s5_loop"
     multi_dir.mkdir(exist_ok=True)
     loop_dir.mkdir(exist_ok=True)
-    multi_cmd = cli + ["render", *map(str, paths), *STILL, "-o", str(multi_dir / "{stem}.png")]
+    multi_cmd = cli + ["render", *map(str, paths), "-o", str(multi_dir / "{stem}.png")]
     for p in multi_dir.iterdir():
         p.unlink()
     _, err, _ = run_once(multi_cmd, cwd=tmp)
@@ -641,7 +651,7 @@ def section5(ctx) -> dict:
         multi = measure({"multi": dict(cmd=multi_cmd, cwd=tmp)}, runs)["multi"]
         result["multi"] = {"supported": True, **multi}
     # the shell loop: one process per scene, each round's times summed
-    loop_jobs = {p.stem: dict(cmd=cli + ["render", str(p), *STILL, "-o",
+    loop_jobs = {p.stem: dict(cmd=cli + ["render", str(p), "-o",
                                           str(loop_dir / f"{p.stem}.png")], cwd=tmp)
                  for p in paths}
     loop = measure(loop_jobs, runs, warmup=not supported)  # else the one command warmed up
@@ -650,7 +660,7 @@ def section5(ctx) -> dict:
         float(statistics.median(np.sum([v["runs_s"] for v in loop.values()], axis=0)))
     # in-process: load + render + PNG of each scene in this (warm) process
     x3dtrace = _x3dtrace()
-    w, h = 512, 512
+    w, h = DEFAULT_W, DEFAULT_H
     inproc_dir = tmp / "s5_inproc"
     inproc_dir.mkdir(exist_ok=True)
     sums, per_scene, inproc_error = [], {p.stem: [] for p in paths}, None
@@ -659,7 +669,7 @@ def section5(ctx) -> dict:
             total = 0.0
             for p in paths:
                 t0 = time.perf_counter()
-                image = x3dtrace.load(p).render(w, h, spp=1)
+                image = x3dtrace.load(p).render(w, h, spp=DEFAULT_SPP)
                 x3dtrace.save_png(image, inproc_dir / f"{p.stem}.png")
                 dt = time.perf_counter() - t0
                 total += dt
