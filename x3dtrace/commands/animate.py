@@ -2,6 +2,15 @@
 
 Frame k is the scene at ``start + k/fps`` seconds, exactly what
 ``x3dtrace render --time start+k/fps`` gives with the same options.
+
+``--jobs N`` renders in N processes, this one included, each on max(1, CPUs // N)
+threads unless ``--threads`` says otherwise.  This process renders the first two frames
+and starts the N − 1 workers only when the frames left would take it more than twice a
+worker's start-up (measured: about 1 s with the kernels compiled ahead of time, 3 s
+when they come from numba's cache; ``X3DTRACE_WORKER_START=SECONDS`` overrides, 0 always
+starts them); otherwise it renders them alone and says so on stderr.  The workers then
+stay up for the whole sequence and take frames as they are free
+(:func:`x3dtrace.output.sequence.render_sequence`).
 """
 
 from __future__ import annotations
@@ -64,15 +73,20 @@ def run(args) -> int:
         duration = args.duration if args.duration is not None else default_duration(scene)
         count = frame_count(duration, args.fps)
     times = frame_times(args.start, args.fps, count)
-    if args.threads is None:                           # jobs × threads ≈ the cores
-        args.threads = 2 if args.jobs == 1 and args.scheduler is None else 1
+    options = render_kwargs(args)
+    if args.threads is None:
+        if args.scheduler is None:                     # the sequence shares out the CPUs
+            options.pop("threads", None)
+        else:
+            options["threads"] = 1                     # one thread per cluster task
     width, height = args.size
-    job = SequenceJob(args.scene, width, height, spp=args.spp, options=render_kwargs(args),
+    job = SequenceJob(args.scene, width, height, spp=args.spp, options=options,
                       alpha=args.alpha, allow_outside=tuple(args.allow_outside))
     report = render_sequence(job, times, output, fps=args.fps, jobs=args.jobs,
                              resume=args.resume, scene=scene, scheduler=args.scheduler,
                              shared_path=args.shared_path,
-                             progress=not args.quiet and sys.stderr.isatty())
+                             progress=not args.quiet and sys.stderr.isatty(),
+                             note=None if args.quiet else _note)
     if not args.quiet:
         rate = f", {report.rendered / report.wall:.2f} frames/s" if report.wall > 0 and \
             report.rendered else ""
@@ -86,13 +100,18 @@ def run(args) -> int:
     return 0
 
 
+def _note(line: str) -> None:
+    print(line, file=sys.stderr)
+
+
 def add_parser(sub) -> None:
     p = sub.add_parser("animate", help="render an animation: frame files, GIF, APNG, WebP, MP4",
                        description="Render frame k at START + k/FPS seconds for "
                                    "k = 0 … ceil(DURATION·FPS) − 1.")
     add_scene_options(p, spp_default=SPP_DEFAULT, overrides={"threads": {
-        "default": None, "help": "worker threads per frame; the pixels do not depend on it "
-                                 "(default 2 with one job, else 1)"}})
+        "default": None, "help": "threads per frame in each process; the pixels do not "
+                                 "depend on it (default: the CPUs shared out among the "
+                                 "--jobs processes; 1 with --scheduler)"}})
     p.add_argument("-o", "--output", required=True,
                    help="frame pattern with %%d, e.g. frames/frame_%%04d.png (numbered from "
                         "0), or one file: .gif, .apng, .webp, .mp4 (needs x3dtrace[video])")
@@ -106,9 +125,13 @@ def add_parser(sub) -> None:
                              "cycleInterval, else 1)")
     length.add_argument("--frames", type=positive_int, help="number of frames (instead of "
                         "--duration)")
-    p.add_argument("--jobs", type=positive_int, default=1,
-                   help="render frames in N processes (default 1); each uses --threads "
-                        "threads (default 2 with one job, else 1)")
+    p.add_argument("--jobs", type=positive_int, default=1, metavar="N",
+                   help="render frames in N processes, this one included (default 1), each "
+                        "on CPUs/N threads; workers start after the first two frames only "
+                        "if the frames left would take this process more than twice a "
+                        "worker's start-up (about 1 s, 3 s with JIT kernels; "
+                        "X3DTRACE_WORKER_START=SECONDS overrides), else it renders them "
+                        "alone and says so on stderr")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="render frames on a dask.distributed cluster: tcp://HOST:PORT of a "
                         "running scheduler, or local:N to start N worker processes on this "
@@ -123,7 +146,7 @@ def add_parser(sub) -> None:
     p.add_argument("--alpha", action="store_true",
                    help="RGBA, transparent where no surface is hit (PNG frames, .apng, .webp)")
     p.add_argument("-q", "--quiet", action="store_true",
-                   help="no progress bar and no summary line")
+                   help="no progress bar, no notes and no summary line")
     p.add_argument("--timings", action="store_true",
                    help="also print the mean time per frame of each render stage")
     p.set_defaults(func=run)

@@ -28,6 +28,11 @@ How the scene reaches the workers
   absolute path (a shared file system).  Each worker hashes what it read and
   refuses to render if it differs from the client's files.
 
+Each worker process loads a scene once and keeps it (:class:`_Scenes`), with the kernels
+it imported, for every later frame of it, this run's or a later one's on the same
+cluster: the cache is keyed by the content digest and the task's scene path and
+allowed folders, never by an object's identity or a file's modification time.
+
 Results come back as PNG bytes (frame files; the client writes them atomically)
 or as 8-bit arrays (animation files).  A scene error in a frame is returned, not
 raised, so it is reported once instead of retried; any other exception is
@@ -71,6 +76,8 @@ RETRIES = 3
 CONNECT_TIMEOUT = 30
 #: Bundles a worker process keeps materialised (least recently used are removed).
 KEEP_BUNDLES = 4
+#: Scenes (distinct content, path and options of loading) a worker process keeps loaded.
+KEEP_SCENES = 2
 
 INSTALL_HINT = "--scheduler needs dask.distributed: pip install 'x3dtrace[cluster]'"
 
@@ -343,25 +350,66 @@ def _materialise(bundle: SceneBundle, scratch: str | None) -> Path:
     return root
 
 
-class _Scenes(threading.local):
-    """This thread's loaded scenes (a Scene's caches are not shared between threads)."""
+class _Scenes:
+    """The loaded scenes of this worker process, kept between frames and between runs.
+
+    Keyed by what the task says about the scene, all of it immutable: the content
+    digest (the bytes of every file, so a changed texture or Inline file is another
+    key), the scene's path in the bundle, the allowed folders and the mode.  A Scene's
+    caches are not shared between threads, so a render *checks out* an idle copy and
+    returns it after; a second copy is loaded only while every copy is busy in another
+    thread (a worker with several threads).  Copies of the KEEP_SCENES most recently used
+    keys stay; a key whose bundle was written to a new folder (an evicted one) is
+    reloaded from there.
+    """
 
     def __init__(self):
-        self.entries: collections.OrderedDict = collections.OrderedDict()
+        self.lock = threading.Lock()
+        self.idle: collections.OrderedDict = collections.OrderedDict()   # key → [Scene]
+        self.folders: dict = {}                                          # key → folder
+        self.loads = 0                                  # scenes loaded by this process
+
+    @staticmethod
+    def key(job: ClusterJob) -> tuple:
+        return (job.digest, job.scene, job.allow_outside, job.shared)
+
+    @contextlib.contextmanager
+    def checkout(self, job: ClusterJob, folder: Path | None):
+        key = self.key(job)
+        with self.lock:
+            if self.folders.get(key, folder) != folder:
+                self.idle.pop(key, None)                # its folder is gone: reload
+            self.folders[key] = folder
+            copies = self.idle.setdefault(key, [])
+            self.idle.move_to_end(key)
+            scene = copies.pop() if copies else None
+            for old in list(self.idle)[:-KEEP_SCENES]:
+                del self.idle[old]
+                self.folders.pop(old, None)
+        if scene is None:
+            scene = _load_scene(job, folder)
+            with self.lock:
+                self.loads += 1
+        try:
+            yield scene
+        finally:
+            with self.lock:
+                if self.folders.get(key) == folder and key in self.idle:
+                    self.idle[key].append(scene)
 
 
 _SCENES = _Scenes()
 
 
-def _scene_for(job: ClusterJob, folder: Path | None):
-    """The loaded scene of ``job`` in this thread (loaded once per thread and folder)."""
+def _scenes_loaded() -> int:
+    """Scenes this process loaded for frame tasks (``Client.run(_scenes_loaded)``)."""
+    return _SCENES.loads
+
+
+def _load_scene(job: ClusterJob, folder: Path | None):
+    """Load ``job``'s scene from the bundle's ``folder`` (None: the shared path)."""
     from x3dtrace.scene import load
 
-    key = (job.digest, str(folder), job.scene, job.allow_outside)
-    scene = _SCENES.entries.get(key)
-    if scene is not None:
-        _SCENES.entries.move_to_end(key)
-        return scene
     if folder is None:
         path, allowed = Path(job.scene), job.allow_outside
     else:
@@ -376,9 +424,6 @@ def _scene_for(job: ClusterJob, folder: Path | None):
                 raise X3DError(f"this worker reads different files at {path} than the client "
                                "(--shared-path needs the same files at the same paths on "
                                "every worker)")
-    _SCENES.entries[key] = scene
-    while len(_SCENES.entries) > 2:
-        _SCENES.entries.popitem(last=False)
     return scene
 
 
@@ -396,8 +441,7 @@ def render_frame(job: ClusterJob, k: int, t: float, bundle: SceneBundle | None) 
     try:
         try:
             folder = _BUNDLES.acquire(bundle) if bundle is not None else None
-            scene = _scene_for(job, folder)
-            with _recording(records):
+            with _SCENES.checkout(job, folder) as scene, _recording(records):
                 result = scene.render_result(job.width, job.height, spp=job.spp, time=t,
                                              **job.options)
         except X3DError as exc:                 # final: returned, so it is not retried

@@ -6,11 +6,23 @@
 
 Frame k is rendered at ``start + k/fps``, computed from k (never accumulated),
 and each frame depends on its time alone (:mod:`x3dtrace.animation.values`), so frames
-can be rendered in any order and in any process: ``jobs > 1`` hands them to a
-:class:`~concurrent.futures.ProcessPoolExecutor` whose workers each load the
-scene once (the initializer), and the pixels are the same bytes as a serial
-run's.  ``scheduler=`` sends them to a dask.distributed cluster instead
+can be rendered in any order and in any process, and the pixels are the same bytes as
+a serial run's.  ``scheduler=`` sends them to a dask.distributed cluster instead
 (:mod:`x3dtrace.output.cluster`).
+
+Worker processes (``jobs > 1``)
+-------------------------------
+``jobs`` counts the processes that render, this one included.  This process renders
+the first frame, and the second, itself, on every CPU, and times them; it starts
+``jobs - 1`` workers only if the frames left would take it more than PAYBACK (2) ×
+the start-up of a worker (:data:`WORKER_START_S`, about 1 s measured;
+:func:`workers_pay`), else it renders them all and says why (``note``).  The workers
+are spawned once for the sequence; each loads the scene once and then renders frame
+after frame, claiming the next one from a counter they share with this process,
+which keeps rendering too: a worker still starting takes no frame from the others,
+and none waits at the end for more than the frame it is on.  Threads: every CPU while
+this process renders alone, ``max(1, cpus // jobs)`` in each process once a worker is
+ready (:func:`share_threads`), unless the job's options fix them.
 
 Writers
 -------
@@ -31,15 +43,16 @@ from __future__ import annotations
 import dataclasses
 import math
 import multiprocessing
+import multiprocessing.connection
 import os
+import queue
 import re
 import signal
 import sys
 import threading
 import time as _time
+import traceback
 import warnings
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
@@ -55,7 +68,8 @@ from x3dtrace.output.image import (
 )
 
 __all__ = ["AnimationFile", "FrameFiles", "SequenceJob", "SequenceReport", "frame_count",
-           "frame_times", "parse_output", "render_sequence", "STAGES"]
+           "frame_times", "parse_output", "render_sequence", "share_threads", "worker_start_s",
+           "workers_pay", "STAGES"]
 
 #: The stages of RenderResult.timings that add up to a frame (cast and shade are summed
 #: over the render's threads, so they can exceed the wall time spent tracing).
@@ -198,7 +212,10 @@ def _encode_mp4(frames, fps: float, size: tuple[int, int], tmp: str) -> None:
 class SequenceJob:
     """What every frame shares (picklable: it is what a worker process receives).
 
-    options : RenderOptions keywords other than spp (viewpoint, threads, …).
+    options : RenderOptions keywords other than spp (viewpoint, threads, …).  Without
+        ``threads`` the sequence chooses: every CPU while one process renders, and
+        ``max(1, cpus // jobs)`` in each of the ``jobs`` processes once workers run
+        (:func:`share_threads`); the pixels do not depend on it.
     """
 
     scene: Path
@@ -208,6 +225,16 @@ class SequenceJob:
     options: dict = dataclasses.field(default_factory=dict)
     alpha: bool = False
     allow_outside: tuple = ()
+
+
+def share_threads(jobs: int, cpus: int | None = None) -> int:
+    """Render threads for each of ``jobs`` processes sharing ``cpus`` (default
+    :func:`x3dtrace.options.available_cpus`): max(1, cpus // jobs)."""
+    if cpus is None:
+        from x3dtrace.options import available_cpus
+
+        cpus = available_cpus()
+    return max(1, int(cpus) // max(1, int(jobs)))
 
 
 class _FrameRenderer:
@@ -223,12 +250,20 @@ class _FrameRenderer:
         self.scene = scene
         self.job = job
 
-    def render(self, k: int, t: float, path: str | None) -> RenderedFrame:
+    def render(self, k: int, t: float, path: str | None, threads: int | None = None
+               ) -> RenderedFrame:
+        """Frame k at time t, written to ``path`` (or returned as an 8-bit image).
+
+        threads : render threads when the job's options do not fix them.
+        """
         job = self.job
+        options = job.options
+        if threads is not None and "threads" not in options:
+            options = {**options, "threads": threads}
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", X3DWarning)
             result = self.scene.render_result(job.width, job.height, spp=job.spp, time=t,
-                                              **job.options)
+                                              **options)
         messages = [(w.category, str(w.message)) for w in caught]
         alpha = result.alpha if job.alpha else None
         if path is not None:
@@ -239,8 +274,61 @@ class _FrameRenderer:
         return RenderedFrame(k, t, image, dict(result.timings), messages)
 
 
-# Worker process state: the renderer its initializer built, and whether it is busy.
-_WORKER: _FrameRenderer | None = None
+# -- when workers pay ----------------------------------------------------------------------
+#: Seconds a worker process costs before it adds frames: spawning the interpreter,
+#: importing x3dtrace, loading the scene and its first frame's one-off work.  Measured
+#: with tools/bench_jobs.py --startup on 2 CPUs (shared, load average 2 to 4): the first
+#: frame of a worker arrives 0.5 to 1.2 s after it is started with the kernels compiled
+#: ahead of time, 3 s when they come from numba's cache (WORKER_START_JIT_S, assumed when
+#: this process has numba loaded).  ``X3DTRACE_WORKER_START`` (seconds) overrides both;
+#: 0 starts workers for any sequence of two frames or more.
+WORKER_START_S = 1.0
+WORKER_START_JIT_S = 3.0
+#: Workers start only when the frames left would take this process, alone, more than
+#: PAYBACK × the start-up of a worker.
+PAYBACK = 2.0
+
+
+def worker_start_s() -> float:
+    """The assumed start-up of a worker: ``X3DTRACE_WORKER_START`` if set, else
+    WORKER_START_JIT_S if this process compiled or loaded kernels with numba (a worker
+    will too), else WORKER_START_S."""
+    setting = _worker_start_setting()
+    if setting is not None:
+        return setting
+    return WORKER_START_JIT_S if "numba" in sys.modules else WORKER_START_S
+
+
+def _worker_start_setting() -> float | None:
+    text = os.environ.get("X3DTRACE_WORKER_START", "").strip()
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not (math.isfinite(value) and value >= 0):
+        raise X3DError(f"X3DTRACE_WORKER_START={text!r}: want a number of seconds >= 0")
+    return value
+
+
+def workers_pay(frames_left: int, frame_s: float, start_s: float) -> bool:
+    """Whether starting workers pays: the ``frames_left`` frames at ``frame_s`` seconds
+    each (this process, every CPU) take more than PAYBACK × ``start_s``.
+
+    While a worker starts, this process keeps rendering, so starting one costs about the
+    CPU its start-up takes from this process, and it gains once it renders: on 2 CPUs two
+    1-thread processes render a frame of the course's danca about 1.6× as fast as one
+    2-thread process (the evaluate, flatten, build and PNG steps of a frame run on one
+    thread).  With that speed-up the break-even is near 2 × start-up, as measured
+    (tools/bench_jobs.py, danca at 320×240, workers forced): they lose at 24 frames
+    (about 1.1 s of frames for one process), break even near 48 (2.2 s) and gain at 96.
+    """
+    return frames_left >= 1 and frames_left * frame_s > PAYBACK * start_s
+
+
+# -- worker processes ----------------------------------------------------------------------
+# Worker process state: whether it is rendering (a SIGTERM then unwinds the frame).
 _BUSY = False
 
 
@@ -256,34 +344,197 @@ def _watch_parent(parent: int) -> None:
     os._exit(1)                           # the parent died (even by SIGKILL): stop
 
 
-def _init_worker(job: SequenceJob, parent: int) -> None:
-    global _WORKER
+def _claim(counter, count: int) -> int | None:
+    """Take the next unclaimed frame: its index into the items, or None when none is left."""
+    with counter.get_lock():
+        i = counter.value
+        if i >= count:
+            return None
+        counter.value = i + 1
+        return i
+
+
+def _worker_main(job: SequenceJob, items: list, counter, conn, parent: int,
+                 threads: int) -> None:
+    """A worker process: load the scene once, then render frames claimed from ``counter``
+    until none is left, sending each back on ``conn`` ("ready", "frame", "error", "done")."""
+    global _BUSY
     signal.signal(signal.SIGINT, signal.SIG_IGN)           # Ctrl-C is the parent's to handle
     signal.signal(signal.SIGTERM, _on_worker_sigterm)
     if os.getppid() != parent:
         os._exit(1)                       # the parent died while this worker was starting
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
-    _WORKER = _FrameRenderer(job)
-
-
-def _worker_frame(k: int, t: float, path: str | None) -> RenderedFrame:
-    global _BUSY
-    _BUSY = True
     try:
-        return _WORKER.render(k, t, path)
+        renderer = _FrameRenderer(job)
+        conn.send(("ready", None))
+        while (i := _claim(counter, len(items))) is not None:
+            _BUSY = True
+            try:
+                frame = renderer.render(*items[i], threads=threads)
+            finally:
+                _BUSY = False
+            conn.send(("frame", frame))
+        conn.send(("done", None))
     except KeyboardInterrupt:
         os._exit(143)
     except X3DError as exc:
-        raise X3DError(str(exc)) from None               # picklable with its message
-    finally:
-        _BUSY = False
+        conn.send(("error", str(exc)))                  # one line, as a serial run says it
+    except Exception as exc:                # noqa: BLE001 - the parent raises it
+        _send_crash(conn, exc)
+
+
+def _send_crash(conn, exc: Exception) -> None:
+    """Send ``exc`` to the parent (an OSError such as a full disk stays itself); one that
+    does not pickle goes as a RuntimeError with the worker's traceback."""
+    text = traceback.format_exc().rstrip()
+    for value in (exc, RuntimeError(f"a worker process failed:\n{text}")):
+        try:
+            conn.send(("crash", value))
+            return
+        except OSError:
+            return                                      # the parent is gone
+        except Exception:                   # noqa: BLE001, S112 - did not pickle: the text
+            continue
 
 
 def _pool_context():
     """"spawn": each worker is a fresh interpreter and a direct child of this process, so
     it sees this process die (its parent pid changes) and nothing is inherited from a
-    process with threads.  Each worker pays for importing x3dtrace (about a second) once."""
+    process with threads.  Each worker pays for importing x3dtrace once."""
     return multiprocessing.get_context("spawn")
+
+
+class _Workers:
+    """``count`` worker processes rendering ``items`` from index ``start`` on, next to this
+    process: every process claims the next frame from one shared counter when it is free,
+    so a worker still starting takes nothing from the others, and frames are rendered in
+    about k order.  A thread of this process receives what the workers send (so a worker
+    never waits for this process to finish a frame) into :attr:`events`."""
+
+    def __init__(self, job: SequenceJob, items: list, start: int, count: int, threads: int):
+        ctx = _pool_context()
+        self.count = len(items)
+        self.counter = ctx.Value("q", start)
+        self.events: queue.SimpleQueue = queue.SimpleQueue()
+        self.processes, self.conns = [], []
+        self.started = _time.perf_counter()
+        try:
+            for w in range(count):
+                receive, send = ctx.Pipe(duplex=False)
+                process = ctx.Process(target=_worker_main, name=f"x3dtrace-worker-{w}",
+                                      args=(job, items, self.counter, send, os.getpid(),
+                                            threads), daemon=True)
+                self.conns.append(receive)
+                process.start()
+                send.close()
+                self.processes.append(process)
+        except BaseException:
+            self.close()
+            raise
+        self._receiver = threading.Thread(target=self._receive, daemon=True)
+        self._receiver.start()
+
+    def claim(self) -> int | None:
+        return _claim(self.counter, self.count)
+
+    def _receive(self) -> None:
+        live = {conn: w for w, conn in enumerate(self.conns)}
+        while live:
+            try:
+                ready = multiprocessing.connection.wait(list(live))
+            except OSError:                             # closed under us: shutting down
+                return
+            for conn in ready:
+                try:
+                    kind, value = conn.recv()
+                except (EOFError, OSError):             # the worker exited
+                    kind, value = "gone", None
+                except Exception as exc:    # noqa: BLE001 - a message that does not unpickle
+                    kind, value = "crash", exc
+                w = live[conn] if kind != "gone" else live.pop(conn)
+                self.events.put((w, kind, value, _time.perf_counter()))
+
+    def next_event(self, block: bool):
+        """(worker, kind, value, arrival time), or None (not blocking, nothing there)."""
+        while True:
+            try:
+                return self.events.get(timeout=0.25) if block else self.events.get_nowait()
+            except queue.Empty:
+                if not block:
+                    return None
+
+    def exit_code(self, w: int) -> str:
+        process = self.processes[w]
+        process.join(timeout=1)
+        return "unknown" if process.exitcode is None else str(process.exitcode)
+
+    def close(self) -> None:
+        """Stop the workers (SIGTERM: one rendering removes its temporary file) and wait."""
+        for process in self.processes:
+            if process.is_alive():
+                process.terminate()
+        for process in self.processes:
+            process.join(timeout=10)
+            if process.is_alive():
+                process.kill()
+                process.join()
+        receiver = getattr(self, "_receiver", None)
+        if receiver is not None:
+            receiver.join(timeout=5)
+        for conn in self.conns:
+            conn.close()
+
+
+def _parallel(renderer: _FrameRenderer, job: SequenceJob, items: list, start: int,
+              count: int, jobs: int, stats: dict):
+    """Render items[start:] in this process and ``count`` workers; yield frames as they
+    come.  This process renders on every CPU until a worker is ready, then on its share."""
+    full, share = share_threads(1), share_threads(jobs)
+    workers = _Workers(job, items, start, count, share)
+    stats["workers"] = count
+    done, ready, ended = start, set(), set()
+
+    def handle(event):
+        """The frame an event brings, or None; raises for a worker's error or death."""
+        nonlocal done
+        w, kind, value, when = event
+        if kind == "frame":
+            done += 1
+            stats["worker_frames"] += 1
+            stats.setdefault("worker_first", when - workers.started)
+            return value
+        if kind == "ready":
+            ready.add(w)
+            stats.setdefault("worker_ready", when - workers.started)
+        elif kind == "done":
+            ended.add(w)
+        elif kind == "error":
+            raise X3DError(value)
+        elif kind == "crash":
+            raise value
+        elif kind == "gone" and w not in ended and done < len(items):
+            hint = "" if w in ready else ("; a script that renders with jobs > 1 must do it "
+                                          "under if __name__ == '__main__'")
+            raise X3DError(f"a worker process stopped unexpectedly (exit code "
+                           f"{workers.exit_code(w)}){hint}")
+        return None
+
+    try:
+        while done < len(items):
+            while (event := workers.next_event(block=False)) is not None:
+                if (frame := handle(event)) is not None:    # what arrived meanwhile
+                    yield frame
+            if done >= len(items):
+                break
+            i = workers.claim()
+            if i is not None:
+                frame = renderer.render(*items[i], threads=share if ready else full)
+                done += 1
+                yield frame
+            elif (frame := handle(workers.next_event(block=True))) is not None:
+                yield frame                             # the rest is on the workers
+    finally:
+        workers.close()
 
 
 # -- the sequence --------------------------------------------------------------------------
@@ -295,6 +546,10 @@ class SequenceReport:
     wall : seconds from the start (worker start-up included) to the last write
     first : seconds until the first frame was rendered (start-up + one frame)
     timings : per stage (STAGES), seconds summed over the rendered frames
+    workers : worker processes started (0: this process rendered every frame)
+    worker_frames : frames the workers rendered (the rest were rendered here)
+    worker_ready, worker_first : seconds from starting the workers until the first had
+        loaded the scene, and until the first frame of a worker arrived (0.0: none)
     """
 
     frames: int
@@ -303,6 +558,10 @@ class SequenceReport:
     wall: float
     timings: dict
     first: float = 0.0
+    workers: int = 0
+    worker_frames: int = 0
+    worker_ready: float = 0.0
+    worker_first: float = 0.0
 
     def per_frame(self) -> dict:
         """Mean seconds per rendered frame for each stage."""
@@ -366,6 +625,16 @@ class _Progress:
         print(f"\rframe {self.done}/{self.total}  {self.done / elapsed:.2f} frames/s  "
               f"ETA {eta:.0f} s ", end="", file=sys.stderr, flush=True)
 
+    def write(self, line: str, sink) -> None:
+        """Call ``sink(line)`` without breaking the bar's line."""
+        if self._bar is not None:
+            with self._bar.external_write_mode(file=sys.stderr):
+                sink(line)
+            return
+        if self.enabled and self.done:
+            print(file=sys.stderr)                      # end the counter's line
+        sink(line)
+
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
@@ -382,56 +651,75 @@ def _emit(messages: list, seen: set) -> None:
 
 
 def _results(job: SequenceJob, items: list, jobs: int, scene, scheduler=None,
-             shared_path: bool = False):
-    """Yield rendered _Frames as they complete (serial: in order)."""
+             shared_path: bool = False, start_s: float | None = None, note=None,
+             stats: dict | None = None):
+    """Yield rendered frames as they complete (serial: in order).
+
+    jobs > 1: this process renders the first frame, and the second, on every CPU; after
+    each it starts ``jobs - 1`` workers only if :func:`workers_pay` for the frames left
+    at the fastest time so far (else it says so through ``note`` and goes on alone).
+    start_s == 0 starts them before the first frame.
+    """
+    stats = {} if stats is None else stats
+    stats.setdefault("worker_frames", 0)
     if scheduler is not None and items:
         from x3dtrace.output.cluster import frame_results
 
         yield from frame_results(job, items, scene, scheduler, shared_path=shared_path)
         return
-    if jobs <= 1 or len(items) <= 1:
-        renderer = _FrameRenderer(job, scene)
-        for k, t, path in items:
-            yield renderer.render(k, t, path)
-        return
-    pool = ProcessPoolExecutor(min(jobs, len(items)), mp_context=_pool_context(),
-                               initializer=_init_worker, initargs=(job, os.getpid()))
-    ok = False
-    processes = []
-    try:
-        pending = {pool.submit(_worker_frame, k, t, path) for k, t, path in items}
-        while pending:
-            processes = processes or list((getattr(pool, "_processes", None) or {}).values())
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
-                try:
-                    frame = future.result()
-                except BrokenProcessPool as exc:
-                    raise X3DError(
-                        f"a worker process stopped unexpectedly ({exc}); a script that "
-                        "renders with jobs > 1 must do it under if __name__ == '__main__'"
-                    ) from None
-                yield frame
-        ok = True
-    finally:
-        if not ok:
-            pool.shutdown(wait=False, cancel_futures=True)
-            for process in processes:
-                if process.is_alive():
-                    process.terminate()                      # SIGTERM: each cleans up
-        pool.shutdown(wait=True)
+    renderer = _FrameRenderer(job, scene)
+    full = share_threads(1)
+    i = 0
+    if jobs > 1 and items:
+        if start_s is None:
+            start_s = _worker_start_setting()           # None: decided after a frame
+        fastest = math.inf
+        gain = start_s == 0 and len(items) > 1
+        while not gain and i < min(2, len(items)):
+            t0 = _time.perf_counter()
+            frame = renderer.render(*items[i], threads=full)
+            fastest = min(fastest, _time.perf_counter() - t0)
+            i += 1
+            yield frame
+            if start_s is None:                         # the kernels are loaded now
+                start_s = worker_start_s()
+            if not workers_pay(len(items) - i, fastest, start_s):
+                if note is not None:
+                    n = len(items)
+                    note(f"--jobs {jobs}: {n} frame{'s are' if n != 1 else ' is'} too few to "
+                         f"gain from workers ({fastest * 1000:.0f} ms a frame here, about "
+                         f"{start_s:g} s to start a worker); rendering serially")
+                break
+            gain = i >= 2
+        if gain:
+            yield from _parallel(renderer, job, items, i, min(jobs - 1, len(items) - i), jobs,
+                                 stats)
+            return
+    for item in items[i:]:
+        yield renderer.render(*item, threads=full)
 
 
 def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile, *,
                     fps: float = 24.0, jobs: int = 1, resume: bool = False,
                     progress: bool = False, scene=None, scheduler=None,
-                    shared_path: bool = False) -> SequenceReport:
+                    shared_path: bool = False, worker_start: float | None = None,
+                    note=None) -> SequenceReport:
     """Render frame k at ``times[k]`` for every k and write them to ``output``.
 
     fps : frames per second of the playback (animation files' frame durations).
-    jobs : worker processes, each loading the scene once (1: in this process).  They
-        are spawned, so a script calling this with jobs > 1 needs the usual
-        ``if __name__ == "__main__":`` guard.
+    jobs : processes rendering frames, this one included: up to ``jobs - 1`` workers
+        are spawned for the whole sequence, each loading the scene once, and every
+        process takes the next frame when it is free.  This process renders the first
+        two frames itself and starts the workers only if the frames left would take it
+        more than PAYBACK (2) × ``worker_start`` seconds (:func:`workers_pay`); else it
+        renders them all and tells ``note``.  A script calling this with jobs > 1
+        needs the usual ``if __name__ == "__main__":`` guard (workers are spawned).
+    worker_start : the start-up a worker is assumed to cost, seconds (default
+        :func:`worker_start_s`: ``X3DTRACE_WORKER_START``, else WORKER_START_S, 1 s, or
+        WORKER_START_JIT_S, 3 s, with the kernels from numba's cache); 0 starts workers
+        before the first frame.
+    note : called with one line of text when jobs > 1 renders serially (the CLI prints
+        it on stderr).
     scene : the loaded ``job.scene`` if the caller has it (else it is loaded here, so
         load errors and warnings come once, before any frame).
     resume : skip frame files that exist complete (FrameFiles only).
@@ -498,7 +786,10 @@ def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile,
                 first.append(_time.perf_counter() - t0)
             yield frame
 
-    results = _results(job, items, jobs, scene, scheduler, shared_path)
+    stats = {"workers": 0, "worker_frames": 0}
+    say = None if note is None else (lambda line: bar.write(line, note))
+    results = _results(job, items, jobs, scene, scheduler, shared_path, worker_start, say,
+                       stats)
     try:
         stream = collect(results)
         if isinstance(output, FrameFiles):
@@ -517,7 +808,9 @@ def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile,
         results.close()
         bar.close()
     return SequenceReport(len(times), len(items), len(times) - len(items),
-                          _time.perf_counter() - t0, totals, first[0] if first else 0.0)
+                          _time.perf_counter() - t0, totals, first[0] if first else 0.0,
+                          stats["workers"], stats["worker_frames"],
+                          stats.get("worker_ready", 0.0), stats.get("worker_first", 0.0))
 
 
 def _in_order(frames):

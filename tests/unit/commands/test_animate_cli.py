@@ -19,6 +19,8 @@ from x3dtrace import cli
 SPLINE = ROOT / "scenes" / "spline.x3d"
 EXE = [sys.executable, "-m", "x3dtrace.cli"]
 SMALL = ["--size", "24x18", "--spp", "1"]
+#: Workers start whatever the sequence's length (these are too short to gain from them).
+WORKERS = {**os.environ, "X3DTRACE_WORKER_START": "0"}
 
 
 def animate(*args, cwd=None, check=True, **kw):
@@ -176,10 +178,11 @@ def test_progress_bar_on_a_terminal_only(tmp_path):
 
 # -- acceptance 5: jobs and resume give the serial run's bytes ------------------------------
 def _start_and_kill(args, folder, sig, at_least):
-    """Start ``animate`` in its own session; kill it with ``sig`` once ``at_least`` frames
-    exist.  Returns how many frames existed at the kill (the run was still going)."""
+    """Start ``animate`` in its own session (workers forced); kill it with ``sig`` once
+    ``at_least`` frames exist.  Returns how many frames existed at the kill (the run was
+    still going)."""
     proc = subprocess.Popen(EXE + ["animate", *map(str, args)], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, start_new_session=True)
+                            stderr=subprocess.PIPE, start_new_session=True, env=WORKERS)
     deadline = time.monotonic() + 60
     try:
         while len(list(folder.glob("*.png"))) < at_least:
@@ -220,8 +223,24 @@ def reference_frames(tmp_path_factory):
 
 
 def test_jobs_2_is_byte_identical_to_serial(tmp_path, reference_frames):
-    animate(SPLINE, *HEAVY, "--jobs", "2", "-o", tmp_path / "f_%03d.png")
+    animate(SPLINE, *HEAVY, "--jobs", "2", "-o", tmp_path / "f_%03d.png", env=WORKERS)
     assert len(reference_frames) == N_FRAMES and frames(tmp_path) == reference_frames
+
+
+def test_jobs_on_a_short_sequence_render_serially_and_say_so(tmp_path, run, monkeypatch):
+    monkeypatch.delenv("X3DTRACE_WORKER_START", raising=False)
+    rc, out, err = run("animate", SPLINE, *SMALL, "--frames", 3, "--jobs", 2, "-o",
+                       tmp_path / "j" / "%d.png")
+    assert rc == 0 and "3 frames, 24x18" in out
+    lines = err.splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("--jobs 2: 3 frames are too few to gain from workers (")
+    assert lines[0].endswith("; rendering serially")
+    rc, out, err = run("animate", SPLINE, *SMALL, "--frames", 3, "--jobs", 2, "-q", "-o",
+                       tmp_path / "q" / "%d.png")
+    assert rc == 0 and out == "" and err == ""
+    rc, _, _ = run("animate", SPLINE, *SMALL, "--frames", 3, "-o", tmp_path / "s" / "%d.png")
+    assert rc == 0 and frames(tmp_path / "j") == frames(tmp_path / "s") == frames(tmp_path / "q")
 
 
 @pytest.mark.parametrize("sig, jobs, resume_jobs", [
@@ -235,6 +254,6 @@ def test_killed_then_resumed_is_byte_identical(tmp_path, reference_frames, sig, 
     assert 4 <= done < N_FRAMES
     partial = frames(folder)
     assert all(reference_frames[name] == data for name, data in partial.items())
-    animate(*args, "--jobs", resume_jobs, "--resume")
+    animate(*args, "--jobs", resume_jobs, "--resume", env=WORKERS)
     assert frames(folder) == reference_frames
     assert not list(folder.glob(".*.part"))

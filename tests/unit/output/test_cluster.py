@@ -250,6 +250,42 @@ def test_a_worker_refuses_other_files_at_the_shared_path_and_another_version():
     assert "install the same version" in result.error
 
 
+def test_a_worker_process_loads_a_scene_once_for_all_its_frames_and_threads(tmp_path,
+                                                                            monkeypatch):
+    from concurrent.futures import ThreadPoolExecutor
+
+    monkeypatch.setattr(cluster, "_SCENES", cluster._Scenes())
+    bundle = cluster.scene_bundle(loaded(SPLINE))
+    spec = worker_job(bundle.scene, bundle.digest, shared=False, client_root=bundle.root)
+    first = [cluster.render_frame(spec, k, k / 4, bundle) for k in range(4)]
+    assert all(r.error is None for r in first) and len({r.data for r in first}) == 4
+    assert cluster._scenes_loaded() == 1
+    with ThreadPoolExecutor(1) as pool:                      # another thread: the same copy
+        again = pool.submit(cluster.render_frame, spec, 1, 0.25, bundle).result()
+    assert again.data == first[1].data and cluster._scenes_loaded() == 1
+    folder = cluster._BUNDLES.acquire(bundle)
+    try:
+        with cluster._SCENES.checkout(spec, folder) as a, \
+                cluster._SCENES.checkout(spec, folder) as b:    # two renders at once
+            assert a is not b
+        assert cluster._scenes_loaded() == 2
+        with cluster._SCENES.checkout(spec, folder) as c:      # both copies kept
+            assert c in (a, b)
+    finally:
+        cluster._BUNDLES.release(bundle.digest)
+    assert cluster._scenes_loaded() == 2
+    # other bytes are another scene, whatever the object or path they come from
+    changed = tmp_path / "spline.x3d"
+    changed.write_bytes(SPLINE.read_bytes() + b"\n<!-- changed -->\n")
+    other = cluster.scene_bundle(loaded(changed))
+    assert other.digest != bundle.digest
+    cluster.render_frame(worker_job(other.scene, other.digest, shared=False,
+                                    client_root=other.root), 0, 0.0, other)
+    assert cluster._scenes_loaded() == 3
+    cluster.render_frame(spec, 2, 0.5, cluster.scene_bundle(loaded(SPLINE)))   # a new object
+    assert cluster._scenes_loaded() == 3
+
+
 def test_signals_while_gathering_raise_at_safe_points_only():
     """SIGINT/SIGTERM only set a flag inside dask's client code; check() and the exit
     run the handler that was there (KeyboardInterrupt), which is then back in place."""
@@ -344,6 +380,20 @@ def test_local_cluster_frames_are_the_serial_bytes(tmp_path):
     assert len(reference) == 6
     assert pngs(tmp_path / "dask") == reference
     assert not list((tmp_path / "dask").glob(".*.part"))
+
+
+def test_cluster_workers_keep_the_scene_between_frames_and_runs(tmp_path, client):
+    scene = tmp_path / "spline.x3d"                     # content no other test renders
+    scene.write_bytes(SPLINE.read_bytes() + b"\n<!-- only here -->\n")
+    before = client.run(cluster._scenes_loaded)
+    for run, start in enumerate((0.0, 0.01)):
+        times = frame_times(start, 24, 8)
+        render_sequence(job(scene), times,
+                        FrameFiles(str(tmp_path / f"run{run}" / "f_%02d.png")), scheduler=client)
+        assert pngs(tmp_path / f"run{run}") == serial(tmp_path, job(scene), times, f"s{run}")
+    after = client.run(cluster._scenes_loaded)
+    loads = [after[w] - before[w] for w in after]
+    assert all(n in (0, 1) for n in loads) and sum(loads) >= 1      # once per worker at most
 
 
 def test_bundle_and_shared_path_render_inline_files_and_textures(tmp_path, client):

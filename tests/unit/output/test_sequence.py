@@ -4,8 +4,11 @@ Scenes are rendered tiny (24×18 or so, 1 sample per pixel) and for a few frames
 """
 
 import math
+import multiprocessing
 import os
+import signal
 import sys
+import time
 import warnings
 
 import numpy as np
@@ -26,6 +29,8 @@ from x3dtrace.output.sequence import (
     frame_times,
     parse_output,
     render_sequence,
+    share_threads,
+    workers_pay,
 )
 
 SPLINE = ROOT / "scenes" / "spline.x3d"
@@ -119,12 +124,40 @@ def test_frames_are_the_stills_at_their_times(tmp_path):
     assert len({(tmp_path / f"f_{k:02d}.png").read_bytes() for k in range(4)}) == 4
 
 
-def test_parallel_jobs_give_the_same_bytes_as_a_serial_run(tmp_path):
+def parent_waits_for_workers(monkeypatch, folder, frames=1):
+    """Patch this process's frame renderer so that each frame after its first waits until
+    the workers (spawned: they render unpatched) wrote ``frames`` files more than it did.
+    Returns the list of the frames this process rendered."""
+    from x3dtrace.output import sequence
+
+    original = sequence._FrameRenderer.render
+    mine = []
+
+    def render(self, k, t, path, threads=None):
+        deadline = time.monotonic() + 60
+        while mine and len(list(folder.glob("*.png"))) - len(mine) < frames:
+            assert time.monotonic() < deadline, "no worker rendered a frame in 60 s"
+            time.sleep(0.01)
+        mine.append(k)
+        return original(self, k, t, path, threads)
+
+    monkeypatch.setattr(sequence._FrameRenderer, "render", render)
+    return mine
+
+
+def test_parallel_jobs_give_the_same_bytes_as_a_serial_run(tmp_path, monkeypatch):
     times = frame_times(0.0, 3, 7)
     render_sequence(job(), times, FrameFiles(str(tmp_path / "serial" / "f_%02d.png")))
-    report = render_sequence(job(), times, FrameFiles(str(tmp_path / "jobs" / "f_%02d.png")),
-                             jobs=2)
+    mine = parent_waits_for_workers(monkeypatch, tmp_path / "jobs", frames=2)
+    # no threads in the options: every CPU here until the worker is ready, then a share
+    report = render_sequence(job(options={}), times,
+                             FrameFiles(str(tmp_path / "jobs" / "f_%02d.png")), jobs=2,
+                             worker_start=0)
     assert report.rendered == 7
+    # one worker process for the whole sequence, and it rendered several frames
+    assert report.workers == 1 and report.worker_frames >= 2
+    assert report.worker_frames + len(mine) == 7
+    assert 0 < report.worker_ready <= report.worker_first
     serial, parallel = pngs(tmp_path / "serial"), pngs(tmp_path / "jobs")
     assert len(serial) == 7 and serial == parallel
 
@@ -132,8 +165,120 @@ def test_parallel_jobs_give_the_same_bytes_as_a_serial_run(tmp_path):
 def test_parallel_animation_file_is_in_frame_order(tmp_path):
     times = frame_times(0.0, 2, 6)
     render_sequence(job(), times, parse_output(tmp_path / "serial.apng"), fps=2)
-    render_sequence(job(), times, parse_output(tmp_path / "jobs.apng"), fps=2, jobs=2)
+    report = render_sequence(job(), times, parse_output(tmp_path / "jobs.apng"), fps=2,
+                             jobs=2, worker_start=0)
+    assert report.workers == 1
     assert (tmp_path / "serial.apng").read_bytes() == (tmp_path / "jobs.apng").read_bytes()
+
+
+def run_worker(monkeypatch, job_, items, start=0):
+    """Run a worker's loop in this process (no signal handlers, no parent watch): the
+    messages it sent, and the shared counter after."""
+    from x3dtrace.output import sequence
+
+    monkeypatch.setattr(sequence.signal, "signal", lambda *a: None)
+    monkeypatch.setattr(sequence, "_watch_parent", lambda parent: None)
+    ctx = multiprocessing.get_context("spawn")
+    counter = ctx.Value("q", start)
+    receive, send = ctx.Pipe(duplex=False)
+    sequence._worker_main(job_, items, counter, send, os.getppid(), 1)
+    send.close()
+    messages = []
+    while True:
+        try:
+            messages.append(receive.recv())
+        except EOFError:                                # all read: the sender is closed
+            return messages, counter.value
+
+
+def test_a_worker_loads_the_scene_once_and_renders_frame_after_frame(tmp_path, monkeypatch):
+    import x3dtrace.scene
+
+    loads = []
+    real = x3dtrace.scene.load
+    monkeypatch.setattr(x3dtrace.scene, "load", lambda *a, **kw: loads.append(a) or real(*a, **kw))
+    items = [(k, t, str(tmp_path / f"{k}.png")) for k, t in enumerate(frame_times(0, 3, 5))]
+    messages, counter = run_worker(monkeypatch, job(), items, start=1)   # 0 taken elsewhere
+    assert [kind for kind, _ in messages] == ["ready"] + ["frame"] * 4 + ["done"]
+    assert [value.k for kind, value in messages if kind == "frame"] == [1, 2, 3, 4]
+    assert len(loads) == 1 and counter == 5
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["1.png", "2.png", "3.png", "4.png"]
+
+
+def test_a_worker_sends_a_scene_error_as_one_line(tmp_path, monkeypatch):
+    bad = job(options={"threads": 1, "viewpoint": "nowhere"})
+    with pytest.raises(X3DError) as serial_error:
+        render_sequence(bad, [0.0], FrameFiles(str(tmp_path / "s_%d.png")))
+    messages, _ = run_worker(monkeypatch, bad, [(0, 0.0, str(tmp_path / "w_0.png"))])
+    assert messages == [("ready", None), ("error", str(serial_error.value))]
+    assert not list(tmp_path.glob("w_*"))
+
+
+def test_a_worker_that_dies_is_an_error_not_a_hang(tmp_path, monkeypatch):
+    from x3dtrace.output import sequence
+
+    original = sequence._FrameRenderer.render
+
+    def render(self, k, t, path, threads=None):
+        for child in multiprocessing.active_children():
+            if child.name.startswith("x3dtrace-worker"):
+                os.kill(child.pid, signal.SIGKILL)
+                child.join(10)
+        return original(self, k, t, path, threads)
+
+    monkeypatch.setattr(sequence._FrameRenderer, "render", render)
+    with pytest.raises(X3DError, match=r"a worker process stopped unexpectedly \(exit code -9"):
+        render_sequence(job(), frame_times(0, 4, 8), FrameFiles(str(tmp_path / "f_%d.png")),
+                        jobs=2, worker_start=0)
+    assert not list(tmp_path.glob(".*.part"))
+    assert not [p for p in multiprocessing.active_children() if p.is_alive()
+                and p.name.startswith("x3dtrace-worker")]
+
+
+# -- when workers pay -----------------------------------------------------------------------
+@pytest.mark.parametrize("left, frame_s, start_s, pays", [
+    (3, 0.06, 1.0, False),          # 0.18 s of frames against 1 s of start-up
+    (33, 0.06, 1.0, False),         # 1.98 s: not twice the start-up
+    (34, 0.06, 1.0, True),          # 2.04 s
+    (190, 0.06, 1.0, True),         # danca's 192 frames
+    (10, 0.5, 3.0, False),          # 5 s against 2 × 3 s
+    (0, 1.0, 0.0, False),           # nothing left
+    (1, 0.001, 0.0, True)])         # start-up 0: any frame left
+def test_workers_start_when_the_frames_left_take_twice_their_start_up(left, frame_s, start_s,
+                                                                       pays):
+    assert workers_pay(left, frame_s, start_s) is pays
+
+
+@pytest.mark.parametrize("jobs, cpus, threads", [(1, 2, 2), (2, 2, 1), (3, 2, 1), (2, 8, 4),
+                                                 (3, 8, 2), (1, 1, 1)])
+def test_threads_share_out_the_cpus(jobs, cpus, threads):
+    assert share_threads(jobs, cpus) == threads
+
+
+def test_a_sequence_too_short_to_gain_renders_serially_and_says_so(tmp_path, monkeypatch):
+    monkeypatch.delenv("X3DTRACE_WORKER_START", raising=False)
+    times = frame_times(0.0, 4, 4)
+    notes = []
+    report = render_sequence(job(), times, FrameFiles(str(tmp_path / "jobs" / "f_%d.png")),
+                             jobs=2, note=notes.append)
+    assert (report.rendered, report.workers, report.worker_frames) == (4, 0, 0)
+    assert len(notes) == 1
+    assert notes[0].startswith("--jobs 2: 4 frames are too few to gain from workers (")
+    assert notes[0].endswith("; rendering serially")
+    render_sequence(job(), times, FrameFiles(str(tmp_path / "serial" / "f_%d.png")),
+                    note=notes.append)
+    assert len(notes) == 1                                      # serial was asked: no note
+    assert pngs(tmp_path / "jobs") == pngs(tmp_path / "serial")
+
+
+def test_the_worker_start_up_can_be_set(tmp_path, monkeypatch):
+    monkeypatch.setenv("X3DTRACE_WORKER_START", "0")
+    report = render_sequence(job(), frame_times(0.0, 4, 3), FrameFiles(str(tmp_path / "%d.png")),
+                             jobs=2)
+    assert report.workers == 1
+    monkeypatch.setenv("X3DTRACE_WORKER_START", "soon")
+    with pytest.raises(X3DError, match="X3DTRACE_WORKER_START='soon': want a number"):
+        render_sequence(job(), [0.0, 1.0], FrameFiles(str(tmp_path / "%d.png")), jobs=2)
 
 
 def test_resume_skips_complete_frames_and_redoes_the_rest(tmp_path, monkeypatch):
@@ -150,9 +295,9 @@ def test_resume_skips_complete_frames_and_redoes_the_rest(tmp_path, monkeypatch)
 
     original = sequence._FrameRenderer.render
 
-    def spy(self, k, t, path):
+    def spy(self, k, t, path, threads=None):
         rendered.append(k)
-        return original(self, k, t, path)
+        return original(self, k, t, path, threads)
 
     monkeypatch.setattr(sequence._FrameRenderer, "render", spy)
     report = render_sequence(job(), times, out, resume=True)
@@ -247,7 +392,8 @@ def test_a_scene_error_in_a_frame_stops_the_sequence(tmp_path):
     for jobs in (1, 2):
         with pytest.raises(X3DError, match=r"bad\.x3d:\d+: Sphere\.radius: must be > 0"):
             render_sequence(job(scene), frame_times(0, 2, 4),
-                            FrameFiles(str(tmp_path / f"j{jobs}" / "f_%d.png")), jobs=jobs)
+                            FrameFiles(str(tmp_path / f"j{jobs}" / "f_%d.png")), jobs=jobs,
+                            worker_start=0)
         assert not (tmp_path / f"j{jobs}" / "f_3.png").exists()
         assert not list((tmp_path / f"j{jobs}").glob(".*.part"))
     assert (tmp_path / "j1" / "f_1.png").exists()                 # frames before it are kept
@@ -260,31 +406,30 @@ def test_load_warnings_are_shown_once_whatever_the_jobs(tmp_path):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             render_sequence(job(scene), frame_times(0, 4, 4),
-                            FrameFiles(str(tmp_path / f"j{jobs}" / "f_%d.png")), jobs=jobs)
+                            FrameFiles(str(tmp_path / f"j{jobs}" / "f_%d.png")), jobs=jobs,
+                            worker_start=0)
         messages = [str(w.message) for w in caught if issubclass(w.category, X3DWarning)]
         assert len(messages) == 1 and "warn.x3d:2: Box.colour: unknown field" in messages[0]
 
 
 def test_render_warnings_travel_back_from_workers_and_show_once(tmp_path, monkeypatch):
     from x3dtrace.model import errors
-    from x3dtrace.output import sequence
+    from x3dtrace.scene import Scene
 
-    scene = x3dtrace.load(SPLINE)
-    original = scene.render_result
+    original = Scene.render_result
 
-    def warning_render(*args, **kw):
+    def warning_render(self, *args, **kw):
         errors.warn("something approximated", errors.FileLoc("s.x3d", 7), "Sphere")
-        return original(*args, **kw)
+        return original(self, *args, **kw)
 
-    monkeypatch.setattr(scene, "render_result", warning_render)
-    monkeypatch.setattr(sequence, "_WORKER", sequence._FrameRenderer(job(), scene))
-    frame = sequence._worker_frame(3, 1.5, None)                 # what a worker returns
+    monkeypatch.setattr(Scene, "render_result", warning_render)
+    messages, _ = run_worker(monkeypatch, job(), [(3, 1.5, None)])   # what a worker sends
+    frame = messages[1][1]
     assert frame.k == 3 and frame.image.shape == (H, W, 3) and frame.image.dtype == np.uint8
     assert frame.warnings == [(X3DWarning, "s.x3d:7: Sphere: something approximated")]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("default")                          # as the CLI sets it
-        render_sequence(job(), frame_times(0, 4, 4), FrameFiles(str(tmp_path / "%d.png")),
-                        scene=scene)
+        render_sequence(job(), frame_times(0, 4, 4), FrameFiles(str(tmp_path / "%d.png")))
     messages = [str(w.message) for w in caught if issubclass(w.category, X3DWarning)]
     assert messages == ["s.x3d:7: Sphere: something approximated"]
 
@@ -341,12 +486,11 @@ def test_animated_coordinates_are_retessellated_only_when_they_change(monkeypatc
 
 
 def test_workers_leave_no_processes_behind(tmp_path):
-    import multiprocessing
-
-    render_sequence(job(), frame_times(0, 2, 4), FrameFiles(str(tmp_path / "%d.png")), jobs=2)
-    children = [p for p in multiprocessing.active_children()
-                if p.name.startswith(("SpawnProcess", "ForkServerProcess", "ForkProcess"))]
-    assert children == [] or all(not p.is_alive() for p in children)
+    report = render_sequence(job(), frame_times(0, 2, 4), FrameFiles(str(tmp_path / "%d.png")),
+                             jobs=3, worker_start=0)
+    assert report.workers == 2
+    assert not [p for p in multiprocessing.active_children() if p.is_alive()
+                and p.name.startswith("x3dtrace-worker")]
     assert os.path.exists(tmp_path / "3.png")
 
 
@@ -360,6 +504,11 @@ def test_progress_without_tqdm_is_a_counter_with_eta(monkeypatch, capsys):
     bar.close()
     err = capsys.readouterr().err
     assert "frame 1/2" in err and "frame 2/2" in err and "ETA" in err
+    bar = _Progress(2, enabled=True)
+    bar.update()
+    bar.write("a note", lambda line: print(line, file=sys.stderr))
+    err = capsys.readouterr().err
+    assert err.endswith(" \na note\n")                       # on a line of its own
     off = _Progress(2, enabled=False)
     off.update()
     off.close()
