@@ -7,7 +7,9 @@ each against the analytic reference (x3dtrace.diagnostics.analytic).
     python tools/chart_speed_accuracy.py --write-scenes         # rewrite spheres_sizes.x3d
 
 Writes ``speed_accuracy.png`` (matplotlib, Agg) and ``speed_accuracy.md`` (the
-same numbers as tables) into ``--out``.  Methods: fixed tessellation levels,
+same numbers as tables) into ``--out``.  matplotlib is the ``chart`` extra
+(``pip install -e '.[chart]'``), not a dependency of x3dtrace; without it the
+tool stops before measuring anything.  Methods: fixed tessellation levels,
 the adaptive rule (default and 0.1 px silhouette tolerance), 4 and 16 samples
 per pixel, and flat against interpolated normals.  Time is the median wall
 time of a cold ``Scene.render_result`` (a fresh Scene each run: tessellation,
@@ -150,6 +152,15 @@ PERCENT = None          # a matplotlib formatter, made once matplotlib is import
 PANELS = [("whole_mean", "mean |error|, whole image (levels)"),
           ("shading_over", "shading: pixels > 1 level off"),
           ("coverage", "silhouette: coverage mismatch")]
+
+
+def require_matplotlib() -> None:
+    """Stop with a one-line message (before minutes of measuring) when matplotlib is absent."""
+    import importlib.util
+
+    if importlib.util.find_spec("matplotlib") is None:
+        raise SystemExit("chart_speed_accuracy.py draws with matplotlib, which x3dtrace does "
+                         "not install: pip install -e '.[chart]' (or pip install matplotlib)")
 
 
 def plot(results, sweep, path: Path):
@@ -390,6 +401,7 @@ def main(argv=None) -> int:
     if args.write_scenes:
         (BENCH / "spheres_sizes.x3d").write_text(spheres_sizes_x3d())
         return 0
+    require_matplotlib()
     started = time.time()
     results = []
     for name, w, h in SCENES:

@@ -5,6 +5,9 @@ Reference values: the seed cube's front-face centre (168, 168, 15), linear
 (../shared/seed/lighting-and-animation-review.md; see tests/unit/diagnostics/test_probe.py).
 """
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -95,5 +98,25 @@ def test_assert_images_close(tmp_path):
         assert_images_close(eight, changed, tolerance=2, diff=heat)
     assert "0.083 % of 1200 pixels" in str(exc.value) and heat.is_file()
     assert_images_close(eight, changed, tolerance=2, max_fraction=1 / 1200)
-    with pytest.raises(X3DError, match="image sizes differ"):
+    with pytest.raises(AssertionError, match="image sizes differ: 40x30 vs 40x29"):
         assert_images_close(eight, eight[:-1])
+
+
+def test_assert_render_matches_outside_pytest_resolves_against_the_callers_file(tmp_path):
+    """No pytest run: relative paths are the calling script's, not the working folder's;
+    update=True writes the reference, then the same call compares and passes."""
+    folder = tmp_path / "project"
+    folder.mkdir()
+    (folder / "check.py").write_text(
+        "from x3dtrace.testing import assert_render_matches\n"
+        f"assert_render_matches({str(CUBE)!r}, 'refs/cube.png', size=(16, 12), update=True)\n"
+        f"errors = assert_render_matches({str(CUBE)!r}, 'refs/cube.png')\n"
+        "print(errors.max_abs, errors.pixels)\n")
+    out = subprocess.run([sys.executable, str(folder / "check.py")], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=120, check=False)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["0", "192"]
+    written = np.asarray(Image.open(folder / "refs" / "cube.png").convert("RGB"))
+    rendered = x3dtrace.load(CUBE).render(16, 12)
+    assert np.array_equal(written, np.rint(np.clip(rendered, 0, 1) * 255).astype(np.uint8))
+    assert not (tmp_path / "refs").exists()

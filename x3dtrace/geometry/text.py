@@ -7,18 +7,18 @@ holes by containment (even–odd depth) and ear-clipped with mapbox_earcut.
 Every triangle lies in z = 0, counter-clockwise seen from +z, normal (0, 0, 1);
 Text is ``solid FALSE`` by default, so both sides are drawn and lit.
 
-**Fonts.**  The three families the standard requires map to DejaVu (2.35
-as matplotlib ships it, 2.37 in Debian's fonts-dejavu; Bitstream Vera
-licence): SERIF → DejaVu Serif, SANS → DejaVu Sans, TYPEWRITER → DejaVu Sans
-Mono, with Bold, Italic/Oblique and Bold Italic faces for the styles BOLD,
-ITALIC and BOLDITALIC.  The first
+**Fonts.**  The three families the standard requires map to DejaVu 2.35
+(Bitstream Vera licence), shipped in ``x3dtrace/fonts/`` with its licence
+(``LICENSE_DEJAVU``): SERIF → DejaVu Serif, SANS → DejaVu Sans, TYPEWRITER →
+DejaVu Sans Mono, with Bold, Italic/Oblique and Bold Italic faces for the
+styles BOLD, ITALIC and BOLDITALIC — twelve files, 5.3 MB.  The first
 ``family`` entry that is one of those names wins; other names (and "") are
 skipped, and the default is SERIF (clause 15.2.2.2).  The files are looked up,
-in order, in ``$X3DTRACE_FONT_DIR``, ``x3dtrace/fonts/``, matplotlib's
-``mpl-data/fonts/ttf`` (found without importing matplotlib) and
-``/usr/share/fonts/truetype/dejavu``; :func:`font_path` says which file is
-used.  No font file, or no fontTools: :class:`FontNotFound` (the Text node
-is then skipped with a warning).
+in order, in ``$X3DTRACE_FONT_DIR``, ``x3dtrace/fonts/`` and
+``/usr/share/fonts/truetype/dejavu`` (for a distribution that unbundles
+them); :func:`font_path` says which file is used.  No font file, or no
+fontTools: :class:`FontNotFound` (the Text node is then skipped with a
+warning).
 
 **Layout** (clause 15.2.2.3; the sizes are in the Text node's local units):
 
@@ -88,21 +88,16 @@ class FontNotFound(RuntimeError):
     """No font file for the Text node could be found (see the module docstring)."""
 
 
+#: The fonts shipped with x3dtrace (package data).
+BUNDLED_FONTS = Path(__file__).resolve().parent.parent / "fonts"
+
+
 @functools.lru_cache(maxsize=1)
 def _font_dirs() -> tuple[Path, ...]:
     dirs = []
     if os.environ.get("X3DTRACE_FONT_DIR"):
         dirs.append(Path(os.environ["X3DTRACE_FONT_DIR"]))
-    dirs.append(Path(__file__).resolve().parent / "fonts")
-    import importlib.util
-    try:
-        spec = importlib.util.find_spec("matplotlib")      # locates it, does not import it
-    except (ImportError, ValueError, AttributeError):
-        spec = None
-    if spec is not None and spec.submodule_search_locations:
-        for location in spec.submodule_search_locations:
-            dirs.append(Path(location) / "mpl-data" / "fonts" / "ttf")
-    dirs.append(Path("/usr/share/fonts/truetype/dejavu"))
+    dirs += [BUNDLED_FONTS, Path("/usr/share/fonts/truetype/dejavu")]
     return tuple(d for d in dirs if d.is_dir())
 
 
@@ -122,8 +117,8 @@ def font_path(family=("SERIF",), style: str = "PLAIN") -> Path:
             if path.is_file():
                 return path
     raise FontNotFound(f"no font file for Text ({FONT_FILES[(chosen, style)]}) in "
-                       f"{', '.join(map(str, dirs)) or 'any font folder'}; install matplotlib "
-                       "(it ships DejaVu) or set X3DTRACE_FONT_DIR")
+                       f"{', '.join(map(str, dirs)) or 'any font folder'}; reinstall x3dtrace (it "
+                       "ships DejaVu in x3dtrace/fonts) or set X3DTRACE_FONT_DIR")
 
 
 # -- outlines -------------------------------------------------------------------
