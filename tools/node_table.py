@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Print the README's table of X3D node types and what x3dtrace does with each.
+"""Print the table (docs/nodes.md) of X3D node types and what x3dtrace does with each.
 
     python tools/node_table.py [--undeclared-only | --declared-only]
 

@@ -41,7 +41,7 @@ from x3dtrace.trace.accel import MAX_REACH, Accelerator
 
 _FLOAT32_MAX = float(np.finfo(np.float32).max)
 
-#: Limits that keep a render's time and memory bounded (README "Limits").
+#: Limits that keep a render's time and memory bounded (docs/limits.md).
 MAX_PIXELS = 16384 * 16384
 MAX_SPP = 1024
 

@@ -1,4 +1,4 @@
-"""Documented limits (README "Limits"), each failing with a clear X3DError, fast.
+"""Documented limits (docs/limits.md), each failing with a clear X3DError, fast.
 
 Limits and where they live: image size and spp (render.MAX_PIXELS, MAX_SPP),
 tessellation segments (tessellate.MAX_SEGMENTS), triangle count
@@ -226,7 +226,7 @@ def write_height_field(path, n):
 
 
 def test_five_megabyte_mesh_loads_and_renders(tmp_path):
-    """The CI-sized version of the 100 MB measurement (README: 100 MB, 3.5 M triangles).
+    """The CI-sized version of the 100 MB measurement (docs/limits.md: 100 MB, 3.5 M triangles).
     Measured: 4.5 MB, 174 k triangles, load 0.3 s, render 0.7 s at 320×240."""
     n = 296
     path = tmp_path / "mesh.x3d"

@@ -1,6 +1,6 @@
 """Edge cases of the X3D lighting equation: defined values, no NaN, exact where exact.
 
-Reference: the equation as README "What it computes" states it (X3D-NOTES 1.1),
+Reference: the equation as docs/computing.md states it (X3D-NOTES 1.1),
 evaluated by hand here:
 
     I = OE + Σ on·att·spot·IL·(Ia·OD·Oa + I·OD·(N⊙L) + I·OS·(N⊙H)^(128·shininess))
@@ -188,7 +188,7 @@ def test_attenuation(kernel, attenuation, factor):
 @pytest.mark.parametrize("intensity", [0.0, 1.0, 2.5, 1e6])
 def test_intensity_above_one_is_linear_and_unclamped(kernel, intensity):
     """X3D 4 allows intensity > 1: I = intensity·(OD·N·L + OS·(N·H)^25.6), linear output
-    unclamped (README), 8-bit output clamped."""
+    unclamped (docs/computing.md), 8-bit output clamped."""
     body = ortho_view() + f'<DirectionalLight direction="0 0 -1" intensity="{intensity}"/>' + \
         plane()
     value, result = centre(body, kernel)

@@ -12,7 +12,7 @@ Because sensors are evaluated in closed form, a frame depends on t alone.
 Nodes whose output depends on the order of past events (BooleanToggle)
 see only the events of this timestamp, and events into a TimeSensor are not
 followed (it is evaluated from its file values; :func:`check` warns at load);
-the README lists these limits.
+docs/limits.md lists these limits.
 """
 
 from __future__ import annotations

@@ -60,7 +60,7 @@ class NodeType:
     fields: dict[str, FieldSpec]
     container_field: str
     roles: frozenset[str]       # e.g. {"geometry"}, {"light"}, {"grouping"}; see ROLES
-    supported: bool = True      # False: accepted and ignored (documented in the README)
+    supported: bool = True      # False: accepted and ignored (documented in docs/limits.md)
 
     def field(self, name: str) -> FieldSpec | None:
         return self.fields.get(name)

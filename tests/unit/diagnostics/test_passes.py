@@ -66,7 +66,7 @@ def test_kinds_match_the_command():
 def test_normal_pass_is_the_analytic_normal(sphere):
     """(N+1)/2 within one 8-bit level at pixels 2 px or more inside the silhouette,
     where N = P for the unit sphere (the tessellation keeps the normal error
-    under one level, README "Tessellation")."""
+    under one level, docs/computing.md, "Tessellation")."""
     _, passes = sphere
     hit, _, _, points = analytic_sphere()
     inner = erode(hit, 2)
