@@ -4,6 +4,10 @@
 // belong to x3dtrace.
 "use strict";
 
+// The runtime's own JSON, taken before any script runs: a script that replaces
+// JSON.stringify or JSON.parse changes its own copy only.
+const __stringify = JSON.stringify, __parse = JSON.parse;
+
 function __vecClass(names, methods) {
     const cls = class {
         constructor(...values) {
@@ -229,7 +233,7 @@ function __node(serial) {
             const o = __getfield(serial, name);
             if (o === null) return undefined;
             cache[name] = {t: o.t, v: __make(o.t, o.v)};
-            before[name] = JSON.stringify(cache[name].v);
+            before[name] = __stringify(cache[name].v);
         }
         return cache[name];
     };
@@ -260,9 +264,9 @@ function __flushNodes() {
     const out = [];
     for (const [serial, rec] of __proxies) {
         for (const name of Object.keys(rec.cache)) {
-            const text = JSON.stringify(rec.cache[name].v);
+            const text = __stringify(rec.cache[name].v);
             if (rec.dirty.has(name) || text !== rec.before[name])
-                out.push([serial, name, rec.cache[name].t, JSON.parse(text)]);
+                out.push([serial, name, rec.cache[name].t, __parse(text)]);
         }
         for (const k of Object.keys(rec.cache)) delete rec.cache[k];
         rec.dirty.clear();
@@ -286,7 +290,7 @@ function __declare(name, t, access, json) {
 }
 
 function __begin() {
-    for (const name in __fields) if (__fields[name].out) __snapshot[name] = JSON.stringify(__fields[name].v);
+    for (const name in __fields) if (__fields[name].out) __snapshot[name] = __stringify(__fields[name].v);
 }
 
 // Output events of the last call: {fields: [[name, value]], nodes: [...]}.
@@ -295,11 +299,11 @@ function __collect() {
     for (const name in __fields) {
         const e = __fields[name];
         if (!e.out) continue;
-        const text = JSON.stringify(e.v);
-        if (__sent.has(name) || text !== __snapshot[name]) fields.push([name, JSON.parse(text === undefined ? "null" : text)]);
+        const text = __stringify(e.v);
+        if (__sent.has(name) || text !== __snapshot[name]) fields.push([name, __parse(text === undefined ? "null" : text)]);
     }
     __sent.clear();
-    const out = JSON.stringify({fields, nodes: __flushNodes(), missing: __missing,
+    const out = __stringify({fields, nodes: __flushNodes(), missing: __missing,
                                 printed: __printed});
     __missing.length = 0;
     __printed.length = 0;
@@ -315,7 +319,7 @@ function __deliver(name, t, json, access, time) {
     let handler = globalThis[name];
     if (access === "inputOutput") {
         __fields[name].v = value;
-        __snapshot[name] = JSON.stringify(value);
+        __snapshot[name] = __stringify(value);
         handler = globalThis["set_" + name];
     }
     if (typeof handler === "function") handler(value, time);
@@ -373,8 +377,17 @@ function __install(time, seed, version, worldURL) {
 }
 
 function __takeMissing() {
-    const out = JSON.stringify(__missing);
+    const out = __stringify(__missing);
     __missing.length = 0;
     __printed.length = 0;
     return out;
 }
+
+// The runtime's functions cannot be replaced or redefined by a script (a script's
+// `function __collect() {}` is a TypeError, an assignment does nothing).
+["__vecClass", "__vecMethods", "__quat", "__qmul", "__mfClass", "__make", "__coerce",
+ "__getfield", "__node", "__flushNodes", "__declare", "__begin", "__collect", "__deliver",
+ "__callIf", "__install", "__takeMissing"].forEach(name => {
+    if (Object.prototype.hasOwnProperty.call(globalThis, name))
+        Object.defineProperty(globalThis, name, {writable: false, configurable: false});
+});

@@ -25,7 +25,10 @@ from x3dtrace.model import fields as F
 from x3dtrace.model.errors import FileLoc, X3DError
 from x3dtrace.model.nodes import REGISTRY
 
-#: Deepest node nesting read (the XML loader's limit, parse.MAX_NESTING).
+#: Deepest node nesting read (the XML loader's limit, scope.MAX_NESTING).  Each unit costs
+#: this parser at most two Python frames (a node's field values, a PROTO's interface and
+#: body, a Script's own fields), so a file nested to the limit needs about 512 frames,
+#: below Python's recursion limit: the nesting error comes first.
 MAX_NESTING = 256
 
 SUFFIXES = (".x3dv", ".wrl", ".x3dvz", ".wrz")
@@ -257,7 +260,9 @@ class _Parser:
             self.next()
             node_is(name, self.word("a prototype field name after IS")[0], line)
         elif with_values and _ACCESS[access] in _WITH_VALUE:
-            text = self.value(ftype, field, None, depth)
+            # depth + 1: this path costs a frame more per level than node → value → node,
+            # and every unit of MAX_NESTING may cost at most two frames.
+            text = self.value(ftype, field, None, depth + 1)
             if text is not None:
                 self.set(field, "value", text, line)
 
@@ -265,7 +270,7 @@ class _Parser:
         name, _ = self.word("a prototype name after PROTO")
         decl = self.element(parent, "ProtoDeclare", line, name=name)
         iface = self.element(decl, "ProtoInterface", line)
-        self.protos[name] = self.interface(iface, line, depth, with_values=True)
+        self.protos[name] = self.interface(iface, line, depth + 1, with_values=True)
         open_line = self.expect("{", f"to open the body of PROTO {name}")[2]
         body = self.element(decl, "ProtoBody", open_line)
         self.defs.append({})

@@ -28,7 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from x3dtrace.loader.scope import FileScope, event_field, file_version, local_name
+from x3dtrace.loader.scope import (
+    EXTRA_NESTING,
+    FileScope,
+    event_field,
+    file_version,
+    local_name,
+)
 from x3dtrace.model import fields as F
 from x3dtrace.model.errors import FileLoc, X3DError, warn
 from x3dtrace.model.nodes import Access, Node, Route
@@ -292,6 +298,18 @@ def _extern_file(loader, target: Path, depth, stack, loc, label) -> dict:
 
 
 # -- instances ---------------------------------------------------------------------
+def build_nodes(loader, elems, scope, depth, stack) -> list:
+    """The nodes of ``elems`` (a fieldValue's, a field's default, a Script field's),
+    built one level deeper with :data:`~x3dtrace.loader.scope.EXTRA_NESTING` charged
+    for the frames this path costs."""
+    loader.nesting += EXTRA_NESTING
+    try:
+        built = [loader.element(e, scope, depth, stack, parent=None) for e in elems]
+    finally:
+        loader.nesting -= EXTRA_NESTING
+    return [n for n in built if n is not None]
+
+
 def _field_value(loader, fv, decl, values, scope, depth, stack, label):
     loc = _loc(scope, fv)
     name = fv.get("name")
@@ -303,8 +321,7 @@ def _field_value(loader, fv, decl, values, scope, depth, stack, label):
         warn(f"{spec.access.value} field cannot be given a value; ignored", loc, label, name)
         return
     if spec.type.is_node:
-        nodes = [n for n in (loader.element(c, scope, depth, stack, parent=None)
-                             for c in fv if _local(c)) if n is not None]
+        nodes = build_nodes(loader, [c for c in fv if _local(c)], scope, depth, stack)
         if spec.type.multi:
             values[name] = tuple(nodes)
         else:
@@ -331,6 +348,7 @@ def instance(loader, elem, scope, depth, stack) -> Node | None:
         if node is None:
             raise X3DError(f"USE {use!r} names no DEF before it in this file", loc,
                            "ProtoInstance", "USE")
+        loader.grown(node, None, loc, f"ProtoInstance USE {use!r}")
         return node
     name = elem.get("name")
     label = f"ProtoInstance {name!r}"
@@ -358,8 +376,7 @@ def instance(loader, elem, scope, depth, stack) -> Node | None:
         if spec.type.is_node and spec.node_elements:
             default_scope = FileScope(decl.path, decl.version)
             default_scope.protos = decl.protos
-            nodes = [n for n in (loader.element(c, default_scope, depth, stack, parent=None)
-                                 for c in spec.node_elements) if n is not None]
+            nodes = build_nodes(loader, spec.node_elements, default_scope, depth, stack)
             values[spec.name] = tuple(nodes) if spec.type.multi else (nodes[0] if nodes else None)
         else:
             values[spec.name] = spec.default

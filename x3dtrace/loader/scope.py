@@ -11,8 +11,17 @@ from x3dtrace.model.errors import FileLoc, warn
 from x3dtrace.model.nodes import Access, Node
 
 #: Deepest element nesting read, counted across Inline files (libxml2's own default;
-#: it also bounds the loader's and the flattener's recursion).
+#: it also bounds the loader's and the flattener's recursion).  A USE counts the
+#: nesting of the node it names, as flatten walks it there again.
 MAX_NESTING = 256
+
+#: Nesting charged on top of an element's own for the node paths through the loader
+#: that cost more Python frames per level than an element's two (``element`` and
+#: ``_element``): a ProtoInstance's ``fieldValue`` and default nodes, a Script's node
+#: fields (five to seven frames a level).  So each unit of :data:`MAX_NESTING` costs at
+#: most two frames and a document nested to the limit stays far below Python's
+#: recursion limit (1000): the nesting error comes first, never a RecursionError.
+EXTRA_NESTING = 3
 
 
 def local_name(tag) -> str:

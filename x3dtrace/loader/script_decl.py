@@ -43,8 +43,7 @@ def node_type(loader, elem, scope, depth, stack, label: str):
         specs[field.name] = FieldSpec(field.name, field.type, field.default, field.access)
         declared.append(field.name)
         if field.type.is_node:
-            nodes = [n for n in (loader.element(e, scope, depth, stack, parent=None)
-                                 for e in field.node_elements) if n is not None]
+            nodes = proto.build_nodes(loader, field.node_elements, scope, depth, stack)
             values[field.name] = tuple(nodes) if field.type.multi else (
                 nodes[0] if nodes else None)
         else:

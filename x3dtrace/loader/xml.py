@@ -44,13 +44,21 @@ class LoadOptions:
     """Limits and permissions for loading.
 
     allow_outside : extra folders Inline (and later texture) URLs may reach
-    max_file_bytes : largest scene or Inline file read
+    max_file_bytes : largest scene or Inline file read (a pipe is read up to it; a
+        device such as ``/dev/zero`` is refused)
     max_inline_depth : deepest chain of nested Inline files
+    max_nodes : most nodes the scene may instantiate: every node of every file, each
+        USE counted as the copy of its subtree that rendering walks, each Inline file
+        and prototype instance as often as it is loaded.  Counted while the scene
+        grows, so a small file whose DEF/USE or Inline graph doubles at every level
+        fails fast, naming the node where the count crossed the limit.
+        ``x3dtrace.load(path, max_nodes=N)`` raises it.
     """
 
     allow_outside: tuple[str, ...] = ()
     max_file_bytes: int = 1 << 30
     max_inline_depth: int = 16
+    max_nodes: int = 500_000
 
 
 _IGNORED_ATTRIBUTES = {"DEF", "USE", "containerField", "class", "id", "style"}
@@ -129,6 +137,72 @@ class _Loader:
         self.last_exports: dict = {}                 # EXPORTs of the file loaded last
         self.nesting = 0
         self.files: dict[tuple, FileRead] = {}       # every file read (the record)
+        self.documents: dict[str, object] = {}      # resolved path → parsed root element
+        self.resolved: dict[tuple, Path | None] = {}  # (url, base) → resolve_url's answer
+        self.instantiated = 0                        # nodes built + USE copies, so far
+        self.static_inlines: dict[str, tuple] = {}   # path → (roots, Inline depth below)
+        self.deepest = 0                             # deepest Inline depth loaded so far
+        self.scripts = 0                             # Script nodes built
+        self.extents: dict[int, tuple[int, int]] = {}   # serial → (nodes, height) walked
+        self.node_fields: dict = {}                  # for _child_nodes
+
+    # -- expansion bound -----------------------------------------------------------
+    def extent(self, node: Node) -> tuple[int, int]:
+        """(nodes, height) of ``node``'s subtree as rendering walks it: every shared
+        node counted once per place it appears.  Memoised per node (a node never changes
+        once built); iterative, so no depth reaches Python's recursion limit."""
+        known = self.extents
+        got = known.get(node.serial)
+        if got is not None:
+            return got
+        size, height = 1, 1
+        for child in _child_nodes(node, self.node_fields):   # the usual case: children known
+            got = known.get(child.serial)
+            if got is None:
+                break
+            size += got[0]
+            height = max(height, got[1] + 1)
+        else:
+            known[node.serial] = (size, height)
+            return size, height
+        stack, opened = [(node, False)], set()
+        while stack:
+            item, expanded = stack.pop()
+            if item.serial in known:
+                continue
+            children = _child_nodes(item, self.node_fields)
+            if not expanded:
+                if item.serial in opened:        # a cycle (never built so): not walked twice
+                    continue
+                opened.add(item.serial)
+                stack.append((item, True))
+                stack.extend((c, False) for c in children if c.serial not in known)
+                continue
+            size, height = 1, 1
+            for child in children:
+                c_size, c_height = known.get(child.serial, (1, 1))
+                size += c_size
+                height = max(height, c_height + 1)
+            known[item.serial] = (size, height)
+        return known[node.serial]
+
+    def grown(self, node: Node, added: int | None, loc: FileLoc, label: str | None) -> None:
+        """Count ``added`` instantiated nodes for ``node`` (1 when it is built; None: its
+        subtree's size, when a USE names it) and check the limits: the scene's
+        instantiated size (:attr:`LoadOptions.max_nodes`) and the nesting depth,
+        a USE's subtree included (:data:`~x3dtrace.loader.scope.MAX_NESTING`)."""
+        size, height = self.extent(node)
+        self.instantiated += size if added is None else added
+        limit = self.options.max_nodes
+        if self.instantiated > limit or size > limit:
+            raise X3DError(f"the scene expands to more than {limit} nodes here (each USE, "
+                           "Inline and prototype instance counted as the copy rendering "
+                           "walks; raise the limit with x3dtrace.load(path, max_nodes=N))",
+                           loc, label)
+        if self.nesting - 1 + height > MAX_NESTING:
+            raise X3DError(f"elements nest deeper than {MAX_NESTING} (counting Inline files "
+                           f"and what each USE names): {node.label()}, {height} levels deep, "
+                           f"stands at level {self.nesting}", loc, label)
 
     # -- files -------------------------------------------------------------
     def record(self, path: Path, url: str = "", base: Path | None = None,
@@ -140,19 +214,10 @@ class _Loader:
         self.files.setdefault((path, url, base), FileRead(path, url, base, loc, label))
 
     def read_bytes(self, path: Path, loc: FileLoc | None, label: str | None = None) -> bytes:
-        """The file's bytes; ``loc`` and ``label`` name the Inline that asked for it."""
+        """The file's bytes; ``loc`` and ``label`` name the Inline that asked for it
+        (:func:`read_limited`: never more than ``max_file_bytes``)."""
         field = "url" if label else None
-        try:
-            size = path.stat().st_size
-        except OSError as exc:
-            raise X3DError(f"cannot read {path}: {exc.strerror}", loc, label, field) from None
-        if size > self.options.max_file_bytes:
-            raise X3DError(f"{path} is {size} bytes, over the limit of "
-                           f"{self.options.max_file_bytes}", loc, label, field)
-        try:
-            data = path.read_bytes()
-        except OSError as exc:
-            raise X3DError(f"cannot read {path}: {exc.strerror}", loc, label, field) from None
+        data = read_limited(path, self.options.max_file_bytes, loc, label, field)
         return gunzip(data, self.options.max_file_bytes, str(path), loc, label, field)
 
     def parse_document(self, data: bytes, path: str):
@@ -177,11 +242,19 @@ class _Loader:
     def load_file(self, path: Path, depth: int, stack: tuple[str, ...],
                   loc: FileLoc | None = None, label: str | None = None
                   ) -> tuple[tuple[Node, ...], tuple[int, int]]:
-        data = self.read_bytes(path, loc, label)
-        return self.load_bytes(data, str(path), depth, stack)
+        """Build the nodes of a file; a file Inlined again is read and parsed once (its
+        element tree is only read), its nodes built afresh each time."""
+        key = str(path)
+        root = self.documents.get(key)
+        if root is None:
+            root = self.documents[key] = self.parse_document(
+                self.read_bytes(path, loc, label), key)
+        return self.load_root(root, key, depth, stack)
 
     def load_bytes(self, data: bytes, path: str, depth: int, stack: tuple[str, ...]):
-        root = self.parse_document(data, path)
+        return self.load_root(self.parse_document(data, path), path, depth, stack)
+
+    def load_root(self, root, path: str, depth: int, stack: tuple[str, ...]):
         if local_name(root.tag) != "X3D":
             raise X3DError(f"the root element is <{local_name(root.tag)}>, not <X3D>",
                            FileLoc(path, root.sourceline))
@@ -255,6 +328,7 @@ class _Loader:
             if node.type.name != node_type.name:
                 raise X3DError(f"USE {use!r} is a {node.type_name}, not a {name}", loc, name,
                                "USE")
+            self.grown(node, None, loc, f"{name} USE {use!r}")
             return node
         if not node_type.supported and (name, scope.path) not in self.unsupported_seen:
             self.unsupported_seen.add((name, scope.path))
@@ -263,6 +337,7 @@ class _Loader:
         label = f"{name} {def_name!r}" if def_name else name
         values = {}
         if "script" in node_type.roles:
+            self.scripts += 1
             # A Script declares fields of its own: its node type is its own.
             node_type, values = script_decl.node_type(self, elem, scope, depth, stack, label)
         for attr, text in elem.attrib.items():
@@ -339,6 +414,7 @@ class _Loader:
             self.inline_exports[node.serial] = exports
         if scope.instance is not None:
             proto.connect(self, elem, node, scope)
+        self.grown(node, 1, loc, label)
         if def_name:
             scope.defs[def_name] = node
         return node
@@ -385,7 +461,24 @@ class _Loader:
             if not is_file(target, url, loc, label, quiet):
                 tried.append(url)
                 continue
-            roots, _ = self.load_file(target, depth + 1, stack + (str(target),), loc, label)
+            key = str(target)
+            shared = self.static_inlines.get(key)
+            if shared is not None:
+                roots, below = shared
+                if depth + 1 + below > self.options.max_inline_depth:
+                    raise X3DError(f"Inline files nest deeper than "
+                                   f"{self.options.max_inline_depth}", loc, label, "url")
+                for root in roots:                  # shared as a USE is: count the copy
+                    self.grown(root, None, loc, label)
+                self.last_exports = {}
+                self.deepest = max(self.deepest, depth + 1 + below)
+            else:
+                before, outer = self.dynamic_marks(), self.deepest
+                self.deepest = depth + 1
+                roots, _ = self.load_file(target, depth + 1, stack + (key,), loc, label)
+                if self.dynamic_marks() == before and not self.last_exports:
+                    self.static_inlines[key] = (roots, self.deepest - depth - 1)
+                self.deepest = max(outer, self.deepest)
             self.record(target, url, base, loc, label)
             return roots
         if tried or not urls:
@@ -393,14 +486,27 @@ class _Loader:
                  loc, label, "url")
         return ()
 
+    def dynamic_marks(self) -> tuple[int, int, int]:
+        """What an Inline file's load may add that makes its nodes its own: ROUTEs,
+        Scripts, prototype body nodes outside the hierarchy.  A file whose load adds none
+        of them (and EXPORTs nothing) is static: Inlined again, its nodes are shared as a
+        USE shares them (each copy still counted, :meth:`grown`), and the copy is not
+        built again."""
+        state = getattr(self, "proto_state", None)
+        return (len(self.routes), self.scripts, len(state.unrendered) if state else 0)
+
     def base_of(self, scope: FileScope) -> Path:
         """The folder relative URLs in ``scope``'s file resolve against (a string
         scene's: the ``base_dir`` it was loaded with)."""
         return self.allowed[0] if scope.path == "<string>" else Path(scope.path).parent
 
     def resolve_url(self, url: str, base: Path, loc: FileLoc, label: str) -> Path | None:
-        """A local file URL resolved against ``base``, or None (with a warning)."""
-        return resolve_local(url, base, self.allowed, loc, label)
+        """A local file URL resolved against ``base``, or None (with a warning, the first
+        time: the answer is kept for the URL and base)."""
+        key = (url, base)
+        if key not in self.resolved:
+            self.resolved[key] = resolve_local(url, base, self.allowed, loc, label)
+        return self.resolved[key]
 
     # -- ROUTE -------------------------------------------------------------------
     def resolve_routes(self, scope: FileScope):
@@ -438,6 +544,42 @@ class _Loader:
                                f"{out_spec.type.name}, {dst.label()}.{in_spec.name} is "
                                f"{in_spec.type.name}", loc, "ROUTE")
             self.routes.append(Route(src, out_spec.name, dst, in_spec.name, loc))
+
+
+#: Bytes read from a file at a time (a pipe of unknown length is read up to the limit).
+_CHUNK = 1 << 20
+
+
+def read_limited(path: Path, limit: int, loc=None, label=None, field=None) -> bytes:
+    """The bytes of ``path``, never more than ``limit``: a regular file's size is
+    checked before reading, a pipe is read in bounded chunks up to the limit, and a
+    device (``/dev/zero``, a terminal) or a folder is refused.  Raises X3DError."""
+    import stat as stat_mod
+
+    try:
+        with open(path, "rb") as stream:
+            info = os.fstat(stream.fileno())
+            if stat_mod.S_ISREG(info.st_mode):
+                if info.st_size > limit:
+                    raise X3DError(f"{path} is {info.st_size} bytes, over the limit of {limit}",
+                                   loc, label, field)
+            elif not stat_mod.S_ISFIFO(info.st_mode) and not stat_mod.S_ISSOCK(info.st_mode):
+                raise X3DError(f"cannot read {path}: it is a device or other special file, not "
+                               "a regular file", loc, label, field)
+            chunks, total = [], 0
+            while True:
+                chunk = stream.read(min(_CHUNK, limit + 1 - total))
+                if not chunk:
+                    break
+                chunks.append(chunk)
+                total += len(chunk)
+                if total > limit:
+                    raise X3DError(f"{path} is more than {limit} bytes, the limit", loc, label,
+                                   field)
+    except OSError as exc:
+        raise X3DError(f"cannot read {path}: {exc.strerror or exc}", loc, label, field) \
+            from None
+    return b"".join(chunks)
 
 
 def gunzip(data: bytes, limit: int, path: str, loc=None, label=None, field=None) -> bytes:
@@ -496,6 +638,25 @@ def _graph(path, version, roots, loader) -> SceneGraph:
             defs[node.def_name] = node
     return SceneGraph(path, version, roots, defs, tuple(loader.routes),
                       proto.unrendered_nodes(loader), tuple(loader.files.values()))
+
+
+def _child_nodes(node: Node, cache: dict) -> list[Node]:
+    """``list(node.children_nodes())``, each type's node fields looked up once
+    (``cache``: id of the type → (the type, its node fields), per loader)."""
+    entry = cache.get(id(node.type))
+    if entry is None:
+        entry = cache[id(node.type)] = (node.type, tuple(
+            (spec.name, spec.type.multi) for spec in node.type.fields.values()
+            if spec.type.is_node and spec.access is not Access.IN))
+    out = []
+    values = node.values
+    for name, multi in entry[1]:
+        value = values.get(name)
+        if multi:
+            out.extend(value)
+        elif value is not None:
+            out.append(value)
+    return out
 
 
 def _walk(roots):

@@ -72,8 +72,34 @@ def _is_float(token: str) -> bool:
     return True
 
 
+class _OutOfRange(FieldParseError):
+    """An integer token with more digits than any 32-bit value has."""
+
+    def __init__(self, token: str):
+        super().__init__(token)
+        self.token = token
+
+
+#: Most significant digits a 32-bit integer has (decimal, hexadecimal).  Longer tokens are
+#: refused before conversion: Python's int() of thousands of digits is slow, and str()
+#: of the result raises ValueError (the int-string conversion limit).
+_MAX_DIGITS = {10: 10, 16: 8}
+
+
+_HEX = frozenset("0123456789abcdefABCDEF")
+
+
 def _int(token: str) -> int:
-    return int(token, 16) if token[:2] in ("0x", "0X") else int(token, 10)
+    base = 16 if token[:2] in ("0x", "0X") else 10
+    digits = (token[2:] if base == 16 else token.lstrip("+-")).lstrip("0")
+    if len(digits) > _MAX_DIGITS[base] and digits.isascii() and (
+            digits.isdigit() if base == 10 else all(c in _HEX for c in digits)):
+        raise _OutOfRange(token)
+    return int(token, base)
+
+
+def _range_error(token: str, what: str) -> FieldParseError:
+    return FieldParseError(f"{_clip(token)} is outside the 32-bit range of {what}")
 
 
 def _ints(text: str, what: str) -> np.ndarray:
@@ -84,12 +110,14 @@ def _ints(text: str, what: str) -> np.ndarray:
     except (ValueError, OverflowError):
         try:
             values = [_int(t) for t in tokens]           # hexadecimal ones, or an error
+        except _OutOfRange as exc:
+            raise _range_error(exc.token, what) from None
         except ValueError:
             bad = next((t for t in tokens if not _is_int(t)), text)
             raise FieldParseError(f"{_clip(bad)!r} is not an integer ({what})") from None
         if any(not INT32_MIN <= v <= INT32_MAX for v in values):
-            bad = next(v for v in values if not INT32_MIN <= v <= INT32_MAX)
-            raise FieldParseError(f"{_clip(str(bad))} is outside the 32-bit range of {what}")
+            bad = next(t for t, v in zip(tokens, values) if not INT32_MIN <= v <= INT32_MAX)
+            raise _range_error(bad, what)
         values = np.array(values, dtype=np.int64)
     if values.size and (values.min() < INT32_MIN or values.max() > INT32_MAX):
         bad = values[(values < INT32_MIN) | (values > INT32_MAX)][0]
@@ -199,6 +227,10 @@ class FieldType:
             raise FieldParseError("SFImage needs width, height and components")
         try:
             numbers = [_int(t) for t in tokens]
+        except _OutOfRange as exc:
+            raise FieldParseError(f"SFImage value {_clip(exc.token)} is outside the 32-bit "
+                                  "range (width, height, components, pixels 0xRRGGBBAA)") \
+                from None
         except ValueError:
             raise FieldParseError("SFImage values must be integers") from None
         w, h, c = numbers[:3]

@@ -1,16 +1,22 @@
 """URLs in scene files (Inline, ExternProto, Script, textures): local files only.
 
 One rule for all of them: network URLs are never fetched (a warning), ``file:``
-prefixes are stripped, the path is resolved against the containing file's folder
-(``..`` and symlinks included) and must lie under one of the allowed folders —
-the scene's own and any given with ``--allow-outside``.
+prefixes are stripped, percent escapes are decoded (RFC 3986 2.1: ``a%20b.png`` is the
+file ``a b.png``, as UTF-8), and the decoded path is resolved against the containing
+file's folder (``..`` and symlinks included) and must lie under one of the allowed
+folders — the scene's own and any given with ``--allow-outside``.  So the folder rule
+sees the real path: ``%2e%2e/`` is ``../``.  A malformed escape (``%`` not followed by
+two hexadecimal digits), an escape that is not UTF-8 and a NUL byte (``%00``) are
+warned about and the URL is not read.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import os
+import re
 from pathlib import Path
+from urllib.parse import unquote
 
 from x3dtrace.model.errors import FileLoc, warn
 
@@ -34,6 +40,39 @@ def local_part(url: str) -> str | None:
         else url
 
 
+_BAD_ESCAPE = re.compile(r"%(?![0-9A-Fa-f]{2})")
+
+
+class URLError(ValueError):
+    """A local URL whose path cannot be decoded (the reason is the message)."""
+
+
+def decode_path(path: str) -> str:
+    """The path part of a local URL with its percent escapes decoded (RFC 3986 2.1,
+    UTF-8).  Raises :class:`URLError` for a malformed escape, bytes that are not
+    UTF-8, or a NUL character (no file name holds one)."""
+    bad = _BAD_ESCAPE.search(path)
+    if bad:
+        raise URLError(f"malformed percent escape {path[bad.start():bad.start() + 3]!r} "
+                       "(a '%' must be followed by two hexadecimal digits; write a '%' as "
+                       "'%25')")
+    if "%" in path:
+        try:
+            path = unquote(path, encoding="utf-8", errors="strict")
+        except UnicodeDecodeError:
+            raise URLError("its percent escapes are not UTF-8") from None
+    if "\x00" in path:
+        raise URLError("it holds a NUL character (%00)")
+    return path
+
+
+def local_path(url: str) -> str | None:
+    """The decoded file path of a local URL (:func:`local_part`, then
+    :func:`decode_path`); None for a network URL.  Raises :class:`URLError`."""
+    path = local_part(url)
+    return None if path is None else decode_path(path)
+
+
 def resolve_local(url: str, base: Path, roots, loc, label, report=warn) -> Path | None:
     """``url`` as a resolved local path under one of ``roots``, or None with a warning.
 
@@ -45,6 +84,11 @@ def resolve_local(url: str, base: Path, roots, loc, label, report=warn) -> Path 
     if path is None:
         report(f"URL {url[:80]!r} is not fetched (x3dtrace never uses the network)", loc,
                label, "url")
+        return None
+    try:
+        path = decode_path(path)
+    except URLError as exc:
+        report(f"URL {url[:80]!r} cannot be read: {exc}", loc, label, "url")
         return None
     try:
         target = (base / path).resolve()
@@ -96,7 +140,10 @@ class FileRead:
         it passes through a symbolic link), or None when a copy resolves it the same."""
         if not self.url or self.base is None:
             return None
-        local = local_part(self.url) or ""
+        try:
+            local = local_path(self.url) or ""
+        except URLError:
+            local = local_part(self.url) or ""
         if os.path.isabs(local):
             return "is absolute"
         if os.path.normpath(os.path.join(self.base, local)) != str(self.path):

@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import os
+import stat
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -67,19 +68,114 @@ def _read_umask() -> int:
 _UMASK = _read_umask()
 
 
+def _kind(mode: int) -> str | None:
+    """What a file of ``mode`` is when it is not a regular file (None: it is one)."""
+    if stat.S_ISREG(mode):
+        return None
+    for test, name in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def _name_max(folder: Path) -> int:
+    try:
+        return os.pathconf(folder if folder.is_dir() else ".", "PC_NAME_MAX")
+    except (OSError, ValueError):
+        return 255
+
+
+def check_output_path(path, protected=()) -> Path:
+    """Refuse an output ``path`` that writing would wrongly replace; returns it as a Path.
+
+    Only a regular file, or a name that does not exist yet, is ever replaced: a folder,
+    a named pipe, a device (``/dev/null`` included: x3dtrace would replace the device
+    with a file; write to a file and delete it instead), a socket, or a symbolic link to
+    any of those is an :class:`X3DError`, and so is a name too long for its folder and
+    any of the ``protected`` files (pass ``scene.files()``: the scene file and every
+    file it reads, so ``-o`` cannot overwrite the input).  A symbolic link to a regular
+    file is replaced by the new file (its target is left alone).  The message names
+    ``path`` as given, never a temporary name.
+    """
+    given = os.fspath(path)
+    path = Path(path)
+    name_max = _name_max(path.parent)
+    if len(os.fsencode(path.name)) > name_max:
+        raise X3DError(f"cannot write {given}: the file name is "
+                       f"{len(os.fsencode(path.name))} bytes, over the {name_max} its folder "
+                       "allows")
+    try:
+        info = os.lstat(path)
+        if stat.S_ISLNK(info.st_mode):
+            try:
+                target = os.stat(path)
+            except FileNotFoundError:
+                target = None                     # a dangling link: replaced, as a new name
+            kind = None if target is None else _kind(target.st_mode)
+            if kind:
+                raise X3DError(f"cannot write {given}: it is a symbolic link to {kind}; "
+                               "x3dtrace replaces only regular files")
+        else:
+            kind = _kind(info.st_mode)
+            if kind:
+                raise X3DError(f"cannot write {given}: it is {kind}; x3dtrace replaces only "
+                               "regular files")
+    except FileNotFoundError:
+        info = None
+    except OSError as exc:                        # ENAMETOOLONG, ENOTDIR, ELOOP, EACCES
+        raise X3DError(f"cannot write {given}: {exc.strerror or exc}") from None
+    if protected:
+        _check_protected(path, given, info, protected)
+    return path
+
+
+def _check_protected(path: Path, given: str, info, protected) -> None:
+    try:
+        places = {Path(os.path.realpath(path.parent)) / path.name, Path(os.path.realpath(path))}
+    except (OSError, ValueError):
+        places = {path.absolute()}
+    for item in protected:
+        other = Path(item)
+        try:
+            same = Path(os.path.realpath(other)) in places or (
+                info is not None and os.path.samefile(path, other))
+        except (OSError, ValueError):
+            same = False
+        if same:
+            raise X3DError(f"cannot write {given}: it is {other}, a file the scene reads "
+                           "(x3dtrace never overwrites its input)")
+
+
 def atomic_write(path, write) -> None:
     """Call ``write(tmp_path)`` then rename the temporary file onto ``path``.
 
     The file gets the usual permissions (0666 less the umask), not mkstemp's 0600.
+    ``path`` is checked first (:func:`check_output_path`): only a regular file or a new
+    name is replaced, and every error names ``path`` as given, not the temporary name.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    given = os.fspath(path)
+    path = check_output_path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # The temporary name keeps at most 100 bytes of the real one, so it fits the
+        # folder's name limit whenever the real name does.
+        stem = os.fsdecode(os.fsencode(path.name)[:100]) if len(os.fsencode(path.name)) > 100 \
+            else path.name
+        fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=".part", dir=path.parent)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise X3DError(f"cannot write {given}: {getattr(exc, 'strerror', None) or exc}") \
+            from None
     os.close(fd)
     os.chmod(tmp, 0o666 & ~_UMASK)
     try:
         write(tmp)
-        os.replace(tmp, path)
+        check_output_path(path)                   # nothing else took the name meanwhile
+        try:
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise X3DError(f"cannot write {given}: {exc.strerror or exc}") from None
     except BaseException:
         try:
             os.unlink(tmp)

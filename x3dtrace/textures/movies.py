@@ -9,7 +9,11 @@ backwards, speed 0 holds the first frame.  So every frame of an animation is
 computed from its time alone.
 
 The movie is untrusted input too: only local files (the texture URL rules),
-frames of at most MAX_TEXTURE_SIDE per side, read by ffmpeg with the ``file``
+frames of at most MAX_TEXTURE_SIDE per side and MAX_TEXELS texels, and at most
+:data:`MAX_MOVIE_TEXELS` texels in all frames together, each checked from the
+file's header before a frame is decoded (pillow reads the header of a GIF, APNG or
+WebP, whose canvas ffmpeg would allocate however small the file; an ffmpeg run that
+decodes nothing reads any other container's), read by ffmpeg with the ``file``
 protocol only and the container formats of :data:`FORMATS` (no playlists or
 concat lists that could name other files or the network), one frame decoded
 per lookup.  Reading needs
@@ -27,7 +31,12 @@ import numpy as np
 
 from x3dtrace.animation.timesensor import timesensor_state
 from x3dtrace.model.errors import X3DError
-from x3dtrace.textures.image import MAX_TEXTURE_SIDE
+from x3dtrace.textures.image import MAX_TEXELS, MAX_TEXTURE_SIDE, check_image_size
+
+#: Most texels a movie may declare in all its frames together (width × height ×
+#: frames): 2³² = 4,294,967,296, e.g. 2,000 frames of 1920×1080.  Each frame on its own
+#: is held to the texture limits (MAX_TEXTURE_SIDE, MAX_TEXELS).
+MAX_MOVIE_TEXELS = 1 << 32
 
 #: ffmpeg demuxers a movie may use (ffmpeg's -format_whitelist).
 FORMATS = "mov,mp4,m4a,3gp,3g2,mj2,matroska,webm,avi,mpeg,mpegts,mpegvideo,gif,ogg,flv"
@@ -54,18 +63,47 @@ def available() -> bool:
 
 
 def info(path: Path, loc=None, label=None) -> MovieInfo:
-    """Frame rate, duration and size of a movie file; X3DError if unreadable."""
+    """Frame rate, duration and size of a movie file; X3DError if unreadable or over
+    the size limits.  Nothing is decoded: the sizes come from the headers."""
+    _check_image_header(path, loc, label)
     meta, _ = _open(path, 0.0, loc, label)
+    w, h = (int(v) for v in meta["size"])
+    if w > MAX_TEXTURE_SIDE or h > MAX_TEXTURE_SIDE or w * h > MAX_TEXELS:
+        raise X3DError(f"movie {path.name} is {w}x{h}, over the limit of {MAX_TEXTURE_SIDE} "
+                       "per side", loc, label, "url")
     fps = float(meta.get("fps") or 0.0)
     duration = float(meta.get("duration") or 0.0)
     if not (fps > 0 and math.isfinite(fps) and duration > 0 and math.isfinite(duration)):
         raise X3DError(f"movie {path.name} has no frame rate or duration ffmpeg can read",
                        loc, label, "url")
-    w, h = meta["size"]
-    if w > MAX_TEXTURE_SIDE or h > MAX_TEXTURE_SIDE:
-        raise X3DError(f"movie {path.name} is {w}x{h}, over the limit of {MAX_TEXTURE_SIDE} "
-                       "per side", loc, label, "url")
-    return MovieInfo(fps, duration, (int(w), int(h)))
+    frames = duration * fps
+    if not frames * w * h <= MAX_MOVIE_TEXELS:      # also catches an overflow to inf
+        raise X3DError(f"movie {path.name} declares {w}x{h} × {frames:.4g} frames, over the "
+                       f"limit of {MAX_MOVIE_TEXELS} texels in all", loc, label, "url")
+    return MovieInfo(fps, duration, (w, h))
+
+
+def _check_image_header(path: Path, loc, label) -> None:
+    """Size-check a movie pillow can read the header of (GIF, APNG, WebP): canvas and
+    frame count, before ffmpeg sees it (ffmpeg allocates the declared canvas)."""
+    import warnings
+
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            im = Image.open(path)               # identifies the format from the header
+        with im:
+            known = im.format in ("GIF", "PNG", "WEBP")
+    except UnidentifiedImageError:
+        return                                  # a container pillow does not read
+    except Image.DecompressionBombError:
+        known = True                            # check_image_size says it
+    except Exception:                           # noqa: BLE001 - ffmpeg's verdict decides
+        return
+    if known:
+        check_image_size(path, MAX_MOVIE_TEXELS, "movie", loc, label, "url", frames=True)
 
 
 def frame_index(movie: MovieInfo, time: float, *, loop: bool, speed: float,
@@ -101,15 +139,17 @@ TIMEOUT_S = 30.0
 
 
 def _open(path: Path, seek: float, loc, label, frame: bool = False):
-    """Run ffmpeg for one frame at ``seek`` seconds: (header metadata, RGB bytes)."""
+    """Run ffmpeg for one frame at ``seek`` seconds: (header metadata, RGB bytes); with
+    ``frame`` False ffmpeg only reads the headers (no output, nothing decoded)."""
     import subprocess
 
     import imageio_ffmpeg
     from imageio_ffmpeg._parsing import parse_ffmpeg_header  # what read_frames uses
 
     command = [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-nostdin", *_INPUT,
-               "-ss", f"{seek:.6f}", "-i", str(path), "-frames:v", "1", "-f", "rawvideo",
-               "-pix_fmt", "rgb24", "-"]
+               "-ss", f"{seek:.6f}", "-i", str(path)]
+    if frame:
+        command += ["-frames:v", "1", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"]
     try:
         done = subprocess.run(command, capture_output=True, timeout=TIMEOUT_S, check=False)
     except (OSError, subprocess.TimeoutExpired) as exc:
