@@ -5,9 +5,12 @@ needs to know about it, so adding an option touches this file and the code that
 reads it:
 
 * the CLI flags of every command that renders a scene are generated from the
-  fields with ``cli`` metadata (:func:`x3dtrace.commands.options.add_render_options`):
-  spelling (:func:`flag_of`), parser (``type``; bools are switches), ``choices``,
-  ``help`` and the default;
+  fields with ``cli`` metadata (:func:`x3dtrace.commands.options.add_render_options`,
+  through :func:`cli_flags`): spelling (:func:`flag_of`), parser (``type``; bools are
+  switches), ``nargs``/``metavar`` for a vector, ``choices``, ``help`` and the
+  default; a ``nested`` field (``camera``: a :class:`CameraOverride`) gives one flag
+  per field of its dataclass (--camera-position, --camera-orientation, --fov,
+  --look-at), gathered back into one value;
 * :meth:`RenderOptions.flatten_options` passes on the fields :class:`FlattenOptions`
   has by the same name;
 * :meth:`RenderOptions.pixel_options` is every field that can change a pixel (not
@@ -111,24 +114,51 @@ def size(text: str) -> tuple[int, int]:
             f"size must be WIDTHxHEIGHT, e.g. 640x480, not {text!r}") from None
 
 
+def finite_float(text: str) -> float:
+    """A finite number (no nan or inf)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, not {text}")
+    return value
+
+
+def view_angle(text: str) -> float:
+    """A field of view in radians, strictly between 0 and π."""
+    value = finite_float(text)
+    if not 0.0 < value < math.pi:
+        raise argparse.ArgumentTypeError(f"must be an angle in radians between 0 and π "
+                                         f"(3.14159), not {text}")
+    return value
+
+
 # -- declaring an option ----------------------------------------------------------------------
 def option(default: Any, help: str, *, choices: Sequence[str] | None = None,
            type: Callable[[str], Any] | None = None, cli: bool = True, pixels: bool = True,
-           flag: str | None = None) -> Any:
+           flag: str | None = None, nargs: int | None = None,
+           metavar: str | tuple[str, ...] | None = None, nested: type | None = None) -> Any:
     """A :class:`RenderOptions` field and what the rest of x3dtrace derives from it.
 
     help : what it does (the CLI flag's help; ``%(default)s`` is the flag's default,
         so no literal ``%``); choices : the values a string may take (checked when a
         RenderOptions is made, and the flag's choices); type : the parser of the
-        flag's text, e.g. ``int``, :func:`positive_int`, :func:`size` (WxH); None for
-        text, and bools are switches (``--x``, or ``--x/--no-x`` when the default is
-        True); cli : has a flag on every command that renders a scene; pixels : can
-        change a pixel (False: speed only, left out of cache keys); flag : the flag's
-        spelling (None: ``--`` and the name with ``-`` for ``_``).
+        flag's text (of each of its words with ``nargs``), e.g. ``int``,
+        :func:`positive_int`, :func:`size` (WxH); None for text, and bools are
+        switches (``--x``, or ``--x/--no-x`` when the default is True); cli : has a flag
+        on every command that renders a scene; pixels : can change a pixel (False:
+        speed only, left out of cache keys); flag : the flag's spelling (None: ``--``
+        and the name with ``-`` for ``_``); nargs, metavar : the flag takes ``nargs``
+        words (a vector), shown as ``metavar``; nested : the field holds a frozen
+        dataclass (or None) whose own ``option`` fields are the flags (e.g.
+        :class:`CameraOverride`: ``--camera-position``, ``--fov`` …), gathered back
+        into one value by :func:`x3dtrace.commands.options.render_kwargs`.
     """
     return dataclasses.field(default=default, metadata={
         "help": help, "choices": tuple(choices) if choices is not None else None,
-        "type": type, "cli": cli, "pixels": pixels, "flag": flag})
+        "type": type, "cli": cli, "pixels": pixels, "flag": flag, "nargs": nargs,
+        "metavar": metavar, "nested": nested})
 
 
 def flag_of(field: dataclasses.Field) -> str:
@@ -137,10 +167,134 @@ def flag_of(field: dataclasses.Field) -> str:
 
 
 def cli_fields(options=None) -> tuple[dataclasses.Field, ...]:
-    """The fields of ``options`` (a RenderOptions class; default :class:`RenderOptions`)
-    that have a CLI flag, in declaration order."""
+    """The fields of ``options`` (a RenderOptions class, or a nested option's dataclass;
+    default :class:`RenderOptions`) that have CLI flags, in declaration order (a
+    ``nested`` field stands for its dataclass's flags: :func:`cli_flags`)."""
     return tuple(f for f in dataclasses.fields(options or RenderOptions)
                  if f.metadata.get("cli", False))
+
+
+@dataclasses.dataclass(frozen=True)
+class CliFlag:
+    """One CLI flag generated from an option field.
+
+    flag : its spelling; dest : the argparse attribute (the field's name; for a nested
+    field ``OUTER_INNER``, e.g. ``camera_position``); field : the option field it sets
+    (the inner one for a nested option); outer : the RenderOptions field of a nested
+    option (``camera``), else None.
+    """
+
+    flag: str
+    dest: str
+    field: dataclasses.Field
+    outer: str | None = None
+
+    @property
+    def default(self):
+        f = self.field
+        return f.default if f.default is not dataclasses.MISSING else f.default_factory()
+
+
+def cli_flags(options=None) -> tuple[CliFlag, ...]:
+    """Every CLI flag of ``options`` (default :class:`RenderOptions`), in declaration
+    order, nested options expanded in place."""
+    flags = []
+    for f in cli_fields(options):
+        nested = f.metadata.get("nested")
+        if nested is None:
+            flags.append(CliFlag(flag_of(f), f.name, f))
+        else:
+            flags += [CliFlag(flag_of(g), f"{f.name}_{g.name}", g, f.name)
+                      for g in cli_fields(nested)]
+    return tuple(flags)
+
+
+# -- the camera override ----------------------------------------------------------------------
+def _vector(value, n: int, name: str) -> tuple[float, ...] | None:
+    if value is None:
+        return None
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise X3DError(f"camera {name} must be {n} numbers, not {value!r}") from None
+    if len(out) != n or not all(math.isfinite(v) for v in out):
+        raise X3DError(f"camera {name} must be {n} finite numbers, not {value!r}")
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class CameraOverride:
+    """Where the camera is, overriding the bound viewpoint (RenderOptions ``camera``).
+
+    Every value is in world coordinates (the scene's root frame, whatever Transforms
+    hold the viewpoint) and None keeps the viewpoint's own.  The viewpoint is the one
+    ``viewpoint`` chooses (the first bound one by default; without any, X3D's default
+    view: position 0 0 10, looking along −Z with +Y up, fieldOfView π/4).  They
+    combine as follows (:func:`x3dtrace.frame.camera.apply_override`):
+
+    position : (3,) the eye; the viewpoint's orientation is kept.
+    orientation : (4,) axis-angle (radians) of the camera in the world: it turns the
+        default view (−Z forward, +Y up) as Viewpoint.orientation does, and replaces
+        the viewpoint's whole orientation (its Transforms' rotation included).
+    look_at : (3,) a point the camera turns to face, from ``position`` when given,
+        else from the viewpoint's eye; "up" is the viewpoint's up (+Y without one)
+        made perpendicular to the new view direction, or, when looking along that up,
+        the viewpoint's old view direction. Excludes ``orientation``.
+    fov : fieldOfView in radians, in (0, π): the angle the smaller image side spans
+        (X3D Viewpoint); replaces the viewpoint's. A perspective camera only: an
+        OrthoViewpoint's extent is not an angle, so it is an error there.
+
+    near/far distances and NavigationInfo stay the viewpoint's; ``straighten_horizon``
+    applies after the override.  Each value is checked here (finite, three or four
+    numbers, a non-zero axis, fov in range) as an :class:`X3DError`.
+    """
+
+    position: tuple[float, float, float] | None = option(
+        None, "put the camera (eye) at this world point instead of the viewpoint's position",
+        type=finite_float, nargs=3, metavar=("X", "Y", "Z"), flag="--camera-position")
+    orientation: tuple[float, float, float, float] | None = option(
+        None, "world orientation of the camera, axis and angle in radians as in "
+              "Viewpoint.orientation (turning the default view along -Z, +Y up); replaces "
+              "the viewpoint's", type=finite_float, nargs=4,
+        metavar=("AX", "AY", "AZ", "ANGLE"), flag="--camera-orientation")
+    fov: float | None = option(
+        None, "field of view in radians of the smaller image side, between 0 and pi "
+              "(default: the viewpoint's fieldOfView)", type=view_angle, metavar="RADIANS",
+        flag="--fov")
+    look_at: tuple[float, float, float] | None = option(
+        None, "turn the camera to look at this world point, from --camera-position or "
+              "the viewpoint's eye, keeping the viewpoint's up (+Y without one); excludes "
+              "--camera-orientation", type=finite_float, nargs=3, metavar=("X", "Y", "Z"),
+        flag="--look-at")
+
+    def __post_init__(self):
+        set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
+        set_("position", _vector(self.position, 3, "position"))
+        set_("orientation", _vector(self.orientation, 4, "orientation"))
+        set_("look_at", _vector(self.look_at, 3, "look_at"))
+        if self.orientation is not None and not any(self.orientation[:3]):
+            raise X3DError("camera orientation (--camera-orientation AX AY AZ ANGLE) needs a "
+                           "non-zero axis, "
+                           f"not {self.orientation}")
+        if self.orientation is not None and self.look_at is not None:
+            raise X3DError("--camera-orientation and --look-at both say where the camera "
+                           "looks: give one of them")
+        if self.fov is not None:
+            try:
+                fov = float(self.fov)
+            except (TypeError, ValueError):
+                raise X3DError(f"camera fov must be a number, not {self.fov!r}") from None
+            if not 0.0 < fov < math.pi:
+                raise X3DError(f"camera fov must be an angle in radians between 0 and π, "
+                               f"not {fov:g}")
+            set_("fov", fov)
+        if self.position is not None and self.look_at == self.position:
+            raise X3DError("--look-at is the camera position itself: it names no direction")
+
+    @property
+    def empty(self) -> bool:
+        """Overrides nothing."""
+        return all(getattr(self, f.name) is None for f in dataclasses.fields(self))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -151,8 +305,12 @@ class RenderOptions:
 
     spp: int = option(1, "samples per pixel: 1 = one ray through each pixel centre, k² = a "
                          "k×k grid (default %(default)s)", type=positive_int)
-    viewpoint: str | None = option(None, "DEF name or description of the viewpoint to use "
-                                         "(default: the first bound)")
+    viewpoint: str | int | None = option(
+        None, "the viewpoint to bind: its DEF name, its description, or its index from 0 in "
+              "the list 'x3dtrace viewpoints SCENE' prints (default: the first)")
+    camera: CameraOverride | None = option(
+        None, "camera position, orientation, look-at point and field of view overriding the "
+              "viewpoint (a CameraOverride, or a dict of its fields)", nested=CameraOverride)
     tessellation: int | None = option(
         None, "fixed segments around Sphere/Cone/Cylinder (default: chosen from each one's "
               "size on screen)", type=positive_int)
@@ -190,6 +348,14 @@ class RenderOptions:
                                    cli=False)
 
     def __post_init__(self):
+        if isinstance(self.camera, dict):
+            object.__setattr__(self, "camera", CameraOverride(**self.camera))
+        if self.camera is not None:
+            if not isinstance(self.camera, CameraOverride):
+                raise X3DError(f"camera must be a CameraOverride or a dict of its fields, not "
+                               f"{type(self.camera).__name__}")
+            if self.camera.empty:
+                object.__setattr__(self, "camera", None)       # one spelling of "none"
         for f in dataclasses.fields(self):
             allowed = f.metadata.get("choices")
             value = getattr(self, f.name)

@@ -19,6 +19,7 @@ from x3dtrace.textures.texture import TextureCache
 if TYPE_CHECKING:
     import numpy as np
 
+    from x3dtrace.frame.camera import ViewpointInfo
     from x3dtrace.render import RenderResult
 
 
@@ -67,6 +68,23 @@ class Scene:
         paths.update(self._textures.files())
         return sorted(paths)
 
+    @property
+    def viewpoints(self) -> list[ViewpointInfo]:
+        """Every bindable Viewpoint and OrthoViewpoint at t = 0, in the order the
+        ``viewpoint=`` option counts them (an int, or its digits, picks one by
+        :attr:`~x3dtrace.frame.camera.ViewpointInfo.index`): index, type, DEF,
+        description, position, orientation, fieldOfView, the world pose and where
+        each is declared (:meth:`viewpoints_at` for another time)."""
+        return self.viewpoints_at(0.0)
+
+    def viewpoints_at(self, time: float = 0.0, seed_splines: bool = False) -> list[ViewpointInfo]:
+        """:attr:`viewpoints` with the field values at ``time`` seconds (a ROUTE may move
+        a viewpoint or change a Switch's choice)."""
+        from x3dtrace.animation.values import evaluate
+        from x3dtrace.frame.flatten import viewpoint_list
+
+        return viewpoint_list(self.graph, evaluate(self.graph, time, seed_splines))
+
     def render_result(self, width: int, height: int, spp: int = 1, time: float = 0.0,
                       **options) -> RenderResult:
         """Render with full detail: colour, coverage, the flattened frame, timings."""
@@ -84,7 +102,9 @@ class Scene:
                **options) -> np.ndarray:
         """(height, width, 3) float32 linear, unclamped colour at ``time`` seconds.
 
-        Options: viewpoint, tessellation, tolerance_px, threads (see RenderOptions).
+        Options: viewpoint (DEF, description or index), camera (a CameraOverride or a
+        dict: position, orientation, look_at, fov), tessellation, tolerance_px,
+        threads, … (see :class:`~x3dtrace.options.RenderOptions`).
         """
         return self.render_result(width, height, spp, time, **options).color
 

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import json
 
-from x3dtrace.commands.options import add_scene_options, load_scene, render_kwargs
+from x3dtrace.commands.options import (
+    add_scene_options,
+    finite_float,
+    load_scene,
+    positive_int,
+    render_kwargs,
+)
 
 
 def run(args) -> int:
@@ -14,7 +20,7 @@ def run(args) -> int:
     result = bench(scene, *args.size, spp=args.spp, repeats=args.repeats, time_s=args.time,
                    **render_kwargs(args))
     if args.json:
-        print(json.dumps(result, indent=1))
+        print(json.dumps(result))
         return 0
     st = result["stages_s"]
     print(f"{result['scene']}: {args.size[0]}x{args.size[1]}, spp {args.spp}, "
@@ -36,10 +42,15 @@ def run(args) -> int:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("bench", help="time each stage against a bare embreex cast")
+    p = sub.add_parser("bench", help="time each stage against a bare embreex cast",
+                       description="Render the loaded SCENE --repeats times and print the "
+                                   "median time of each stage (evaluate, flatten, build, "
+                                   "rays, cast, shade) and of writing the PNG, beside a bare "
+                                   "embreex build and cast of the same rays.")
     add_scene_options(p, spp_default=1, size_default=(1024, 1024))
-    p.add_argument("--time", type=float, default=0.0, help="seconds after load (default 0)")
-    p.add_argument("--repeats", type=int, default=5,
+    p.add_argument("--time", type=finite_float, default=0.0,
+                   help="seconds after load (default 0)")
+    p.add_argument("--repeats", type=positive_int, default=5,
                    help="renders to time; the median is reported (default 5)")
-    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON line")
     p.set_defaults(func=run)

@@ -1,14 +1,17 @@
 """``x3dtrace compare A B``: how far apart two images are, with an exit status to grade by.
 
     x3dtrace compare A.png B.png [--tolerance N] [--max-fraction F] [--diff heat.png] [--json]
-    x3dtrace compare SCENE.x3d B.png [--time T] [--spp N] [--viewpoint V] [--shadows S] …
+    x3dtrace compare SCENE.x3d B.png [--time T] [any scene option of render] [--side-by-side S.png]
 
-A scene as A is rendered at B's size (with ``render``'s render flags; --spp
-defaults to 1 ray per pixel) and compared with
+A scene as A is rendered at B's size with the scene options ``render`` takes (the
+same flags, generated from :class:`~x3dtrace.options.RenderOptions`, with the same
+defaults: --spp 4), so ``render S -o r.png …`` then ``compare S r.png …`` with the
+same options passes by construction; it is compared with
 :func:`x3dtrace.diagnostics.compare.compare_scene`, the function behind
 ``tools/compare_refs.py``, so the figures are that tool's.  Exit status: 0 when
 the fraction of pixels whose worst channel differs by more than --tolerance
-levels is at most --max-fraction, 1 when it is more, 2 on bad input.
+levels is at most --max-fraction, 1 when it is more, 2 on bad input.  With -q
+nothing is printed (the exit status says it); with --json one JSON line.
 """
 
 from __future__ import annotations
@@ -17,7 +20,14 @@ import argparse
 import json
 from pathlib import Path
 
-from x3dtrace.commands.options import add_allow_outside, add_render_options, render_kwargs
+from x3dtrace.commands.options import (
+    RENDER_SPP,
+    SCENE_HELP,
+    WARNINGS,
+    add_scene_group,
+    finite_float,
+    render_kwargs,
+)
 
 #: :data:`x3dtrace.loader.xml.SCENE_SUFFIXES`, spelt here so that comparing two images
 #: imports no loader (tests/unit/commands/test_light_commands.py holds the two equal).
@@ -58,14 +68,18 @@ def _row(name: str, e) -> str:
 
 def run(args) -> int:
     from x3dtrace.diagnostics.compare import (
+        check_image_name,
         compare_images,
         compare_scene,
         load_image,
         write_heatmap,
+        write_side_by_side,
     )
     from x3dtrace.model.errors import X3DError
 
     a_path, b_path = Path(args.a), Path(args.b)
+    if args.side_by_side:
+        check_image_name(args.side_by_side)             # a bad suffix fails before any work
     if b_path.suffix.lower() in SCENE_SUFFIXES:
         raise X3DError(f"B must be an image, not a scene ({b_path}); put the scene first")
     ref = load_image(b_path)
@@ -93,13 +107,18 @@ def run(args) -> int:
         report.update(whole=_errors_dict(judged))
     if args.diff:
         write_heatmap(ours, ref, args.diff)
+    if args.side_by_side:
+        write_side_by_side(ours, ref, args.side_by_side)
     passed = judged.fraction_over <= args.max_fraction
     status = 0 if passed else 1
-    report.update(passed=passed, exit_status=status, diff=args.diff)
+    report.update(passed=passed, exit_status=status, diff=args.diff,
+                  side_by_side=args.side_by_side, warnings=WARNINGS.take())
     if args.json:
         from x3dtrace.diagnostics.numbers import jsonable
 
         print(json.dumps(jsonable(report), allow_nan=False))
+        return status
+    if getattr(args, "quiet", False):
         return status
     if scene_mode:
         print(f"A  {a_path}: rendered at {width}x{height}, spp {args.spp}, t = {args.time:g} s")
@@ -115,6 +134,8 @@ def run(args) -> int:
         print(f"coverage mismatch  {100 * cmp.coverage_mismatch:.3f} % of pixels")
     if args.diff:
         print(f"heat map: {args.diff}")
+    if args.side_by_side:
+        print(f"side by side (A | B | heat map): {args.side_by_side}")
     verdict = "PASS" if passed else "FAIL"
     print(f"{verdict}: {100 * judged.fraction_over:.3f} % of {args.region} pixels over "
           f"{args.tolerance} levels (allowed {100 * args.max_fraction:g} %)")
@@ -125,11 +146,12 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         "compare", help="compare two images, or a scene with an image; exit 1 if too different",
         description="Max and mean absolute error, the fraction of pixels over --tolerance, "
-                    "PSNR. A is a PNG or an X3D scene (rendered at B's size, --spp rays per "
-                    "pixel, default 1); B is a PNG. Exit 0 if at most --max-fraction of the "
+                    "PSNR. A is a PNG or a scene, rendered at B's size with the scene options "
+                    "render takes (same flags, same defaults: render S -o r.png then compare "
+                    "S r.png passes); B is a PNG. Exit 0 if at most --max-fraction of the "
                     "pixels differ by more than --tolerance levels, 1 if more, 2 on bad input.")
-    p.add_argument("a", help="image, or X3D scene (.x3d) to render")
-    p.add_argument("b", help="reference image (PNG)")
+    p.add_argument("a", metavar="A", help="image (PNG), or a scene to render: " + SCENE_HELP)
+    p.add_argument("b", metavar="B", help="reference image (PNG)")
     p.add_argument("--tolerance", type=_levels, default=2,
                    help="levels (0-255) a pixel's worst channel may differ by (default 2)")
     p.add_argument("--max-fraction", type=_fraction, default=0.0,
@@ -138,9 +160,10 @@ def add_parser(sub) -> None:
                    help="pixels that decide the exit status: the whole image (default), or, "
                         "for a scene, meshes and Box faces covered by both images")
     p.add_argument("--diff", metavar="HEAT.png", help="write a heat map of the differences")
-    p.add_argument("--json", action="store_true", help="print the figures as JSON")
-    g = p.add_argument_group("when A is a scene")
-    g.add_argument("--time", type=float, default=0.0, help="seconds after load (default 0)")
-    add_render_options(g, spp_default=1)
-    add_allow_outside(g)
+    p.add_argument("--side-by-side", metavar="OUT.png",
+                   help="write A, B and the heat map side by side in one image")
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON line")
+    p.add_argument("--time", type=finite_float, default=0.0,
+                   help="when A is a scene: seconds after load (default 0)")
+    add_scene_group(p, spp_default=RENDER_SPP)
     p.set_defaults(func=run)

@@ -3,13 +3,23 @@
     x3dtrace probe SCENE --pixel X Y [--size WxH] [--time T] [--viewpoint V] [--json]
     x3dtrace probe SCENE --field DEF.field [--time T] [--json]
     x3dtrace probe SCENE --pass KIND -o FILE.png [--size WxH] [--time T]
+
+Every scene option of ``render`` applies (--viewpoint, --camera-position, --shadows …);
+--spp defaults to 1 here, since --pixel follows the pixel's centre ray (spp applies to
+--pass color only).
 """
 
 from __future__ import annotations
 
 import json
 
-from x3dtrace.commands.options import add_scene_options, load_scene, render_kwargs
+from x3dtrace.commands.options import (
+    add_scene_options,
+    finite_float,
+    load_scene,
+    render_kwargs,
+    report_output,
+)
 
 
 def run(args) -> int:
@@ -39,16 +49,19 @@ def run(args) -> int:
 
 
 def _run_pass(scene, args) -> int:
+    import time
+
     from x3dtrace.commands.passes import write_pass
 
+    start = time.perf_counter()
     paths = write_pass(scene, args)
     width, height = args.size
-    if args.json:
-        print(json.dumps({"pass": args.pass_kind, "size": [width, height], "time": args.time,
-                          "files": [str(p) for p in paths]}))
-    else:
-        print(f"{args.pass_kind} pass, {width}x{height}, t = {args.time:g} s: "
-              + ", ".join(str(p) for p in paths))
+    report_output(args, f"{args.pass_kind} pass, {width}x{height}, t = {args.time:g} s: "
+                  + ", ".join(str(p) for p in paths), paths[0] if paths else None,
+                  scene=args.scene, time=args.time, size=args.size,
+                  spp=args.spp if args.pass_kind == "color" else 1,
+                  seconds=time.perf_counter() - start, **{"pass": args.pass_kind},
+                  files=[str(p) for p in paths])
     return 0
 
 
@@ -73,8 +86,9 @@ def add_parser(sub) -> None:
                       help="a field (or event) of a DEF-named node, e.g. esfera.translation")
     what.add_argument("--pass", dest="pass_kind", choices=KINDS,
                       help="write this render pass (needs -o FILE.png or writes SCENE_KIND.png)")
-    p.add_argument("--time", type=float, default=0.0, help="seconds after load (default 0)")
-    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.add_argument("--time", type=finite_float, default=0.0,
+                   help="seconds after load (default 0)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text (one line)")
     p.add_argument("-o", "--output", metavar="FILE.png",
                    help="with --pass: the picture; the exact values go to FILE.npy")
     p.set_defaults(func=run)

@@ -21,7 +21,7 @@ from PIL import UnidentifiedImageError
 
 from x3dtrace.diagnostics import metrics
 from x3dtrace.model.errors import FileLoc, X3DError
-from x3dtrace.output.image import load_png, to_8bit, write_image
+from x3dtrace.output.image import encode, load_png, to_8bit, write_image
 
 if TYPE_CHECKING:
     from x3dtrace.scene import Scene
@@ -100,3 +100,32 @@ def write_heatmap(a: np.ndarray, b: np.ndarray, path, scale: float = 8.0) -> Non
     """Write :func:`metrics.diff_heatmap` of two (h, w, 3) uint8 images as a PNG
     (atomically: a temporary name, then renamed)."""
     write_image(path, metrics.diff_heatmap(a, b, scale), ".png")
+
+
+#: Pixels of neutral grey between the panels of :func:`side_by_side`.
+GAP = 4
+
+
+def side_by_side(a: np.ndarray, b: np.ndarray, scale: float = 8.0) -> np.ndarray:
+    """(h, 3w + 2·GAP, 3) uint8: A, B and :func:`metrics.diff_heatmap` of the two, left to
+    right, with :data:`GAP` columns of grey (128) between them.  a, b : (h, w, 3) uint8 of
+    the same size."""
+    h, w = a.shape[:2]
+    out = np.full((h, 3 * w + 2 * GAP, 3), 128, np.uint8)
+    for k, panel in enumerate((a, b, metrics.diff_heatmap(a, b, scale))):
+        out[:, k * (w + GAP):k * (w + GAP) + w] = panel[..., :3]
+    return out
+
+
+def check_image_name(path) -> None:
+    """An X3DError naming ``path`` now, before any work, when its suffix names no image
+    format."""
+    try:
+        encode(np.zeros((1, 1, 3), np.uint8), path)
+    except X3DError as exc:
+        raise X3DError(f"{path}: {exc}") from None
+
+
+def write_side_by_side(a: np.ndarray, b: np.ndarray, path, scale: float = 8.0) -> None:
+    """Write :func:`side_by_side` atomically, in the format ``path``'s suffix names."""
+    write_image(path, side_by_side(a, b, scale))

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from x3dtrace.frame.kernels import _perspective_directions
+from x3dtrace.model import transforms as tf
 from x3dtrace.model.errors import X3DError
 
 
@@ -159,6 +160,86 @@ class Camera:
         if origins is None:
             origins = np.broadcast_to(self.position, directions.shape)
         return origins, directions / length[:, None]
+
+
+def axis_angle(rotation: np.ndarray) -> tuple[float, float, float, float]:
+    """(3, 3) rotation → X3D axis-angle ``(x, y, z, angle)``, unit axis, angle in [0, π]
+    (the identity is ``(0, 0, 1, 0)``, X3D's default orientation)."""
+    r = np.asarray(rotation, float)
+    cos = float(np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0))
+    angle = math.acos(cos)
+    if angle < 1e-12:
+        return (0.0, 0.0, 1.0, 0.0)
+    if math.pi - angle < 1e-6:
+        # A half turn: R = 2kkᵀ − I, so k is the largest column of R + I, normalised.
+        m = r + np.eye(3)
+        k = m[:, int(np.argmax(np.linalg.norm(m, axis=0)))]
+    else:
+        k = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    k = k / np.linalg.norm(k)
+    return (float(k[0]), float(k[1]), float(k[2]), angle)
+
+
+def override_pose(position: np.ndarray, basis: np.ndarray, override,
+                  label: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The eye (3,) and unit basis (3, 3) (columns right, up, backward) after
+    ``override`` (a :class:`x3dtrace.options.CameraOverride`: its ``position``,
+    ``orientation`` and ``look_at``, in world coordinates) replaces or turns the
+    viewpoint's ``position`` and ``basis``; the rules are CameraOverride's.
+
+    look_at: forward f = unit(target − eye); up u0 = the viewpoint's up, or its old
+    forward when |f × u0| < 1e-9 (looking straight along the up); right = unit(f × u0),
+    up = right × f.  A target at the eye is an X3DError naming ``label``.
+    """
+    eye = np.asarray(position, float)
+    if override.position is not None:
+        eye = np.array(override.position, float)
+    if override.orientation is not None:
+        basis = tf.rotation_matrix(override.orientation)
+    if override.look_at is not None:
+        forward = np.array(override.look_at, float) - eye
+        length = float(np.linalg.norm(forward))
+        if not length > 0:
+            raise X3DError("--look-at is the camera's position: it names no direction",
+                           None, label)
+        forward /= length
+        right = np.cross(forward, basis[:, 1])
+        if np.linalg.norm(right) < 1e-9:                 # looking along the old up
+            right = np.cross(forward, -basis[:, 2])
+        right /= np.linalg.norm(right)
+        basis = np.stack([right, np.cross(right, forward), -forward], axis=1)
+    return eye, basis
+
+
+@dataclasses.dataclass(frozen=True)
+class ViewpointInfo:
+    """One bindable viewpoint of a scene, as :attr:`x3dtrace.Scene.viewpoints` lists it.
+
+    index : its place from 0 in traversal (document) order, which ``viewpoint=`` and
+    ``--viewpoint`` accept; type : "Viewpoint" or "OrthoViewpoint"; def_name,
+    description : "" when absent; position (3,), orientation (4,) axis-angle,
+    field_of_view (a float, or OrthoViewpoint's 4 numbers) : the field values at the
+    time asked for, in the viewpoint's own coordinates; world_position,
+    world_orientation : the same pose in world coordinates (its Transforms applied; the
+    frame the camera overrides use); bound : the one rendered by default (the first);
+    file, line : where it is declared.
+    """
+
+    index: int
+    type: str
+    def_name: str
+    description: str
+    position: tuple[float, ...]
+    orientation: tuple[float, ...]
+    field_of_view: float | tuple[float, ...]
+    world_position: tuple[float, ...]
+    world_orientation: tuple[float, ...]
+    bound: bool
+    file: str
+    line: int
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
 
 
 def validate_fov(fov: float, loc, label) -> float:

@@ -11,6 +11,7 @@ here and only here: points by the model matrix, normals by the normal matrix
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from pathlib import Path
 
@@ -18,7 +19,7 @@ import numpy as np
 
 from x3dtrace.animation.values import FieldValues
 from x3dtrace.frame.appearance import TextureTable, appearance_row, texgen_mode, texture_transform
-from x3dtrace.frame.camera import Camera, validate_fov
+from x3dtrace.frame.camera import Camera, ViewpointInfo, axis_angle, override_pose, validate_fov
 from x3dtrace.frame.lights import headlight as _headlight
 from x3dtrace.frame.lights import light_from_node
 from x3dtrace.frame.shapes import (
@@ -243,19 +244,45 @@ def _root_group(graph: SceneGraph, c: _Collect):
 
 
 # -- camera, background ------------------------------------------------------------------
-def _camera(c: _Collect, options: FlattenOptions, graph: SceneGraph) -> tuple[Camera, bool]:
-    vp, world = None, tf.IDENTITY
-    if options.viewpoint is not None:
+def _viewpoint_index(want) -> int | None:
+    """``want`` as an index into the viewpoint list: an int, or a string of digits."""
+    if isinstance(want, bool):
+        return None
+    if isinstance(want, int):
+        return want
+    text = str(want).strip()
+    return int(text) if text.isdigit() else None
+
+
+def _viewpoint_names(c: _Collect) -> str:
+    """The viewpoints for an error message: ``0 'front', 1 'Top view', 2 (no name)``."""
+    names = []
+    for index, (node, _) in enumerate(c.viewpoints):
+        name = node.def_name or c.values.get(node, "description")
+        names.append(f"{index} {name!r}" if name else f"{index} (no DEF or description)")
+    return ", ".join(names) or "none"
+
+
+def _choose_viewpoint(c: _Collect, want, graph: SceneGraph):
+    """(node, world) of the viewpoint ``want`` names: a DEF name or description first
+    (so a description "2" is found as such), else an index from 0 into the viewpoints
+    in traversal order (:func:`viewpoint_list`); (None, identity) for no viewpoint
+    without ``want``."""
+    if want is None:
+        return c.viewpoints[0] if c.viewpoints else (None, tf.IDENTITY)
+    if isinstance(want, str):
         for node, w in c.viewpoints:
-            if options.viewpoint in (node.def_name, c.values.get(node, "description")):
-                vp, world = node, w
-                break
-        else:
-            names = [n.def_name or c.values.get(n, "description") for n, _ in c.viewpoints]
-            raise X3DError(f"no viewpoint named {options.viewpoint!r} (have: "
-                           f"{', '.join(repr(n) for n in names if n) or 'none'})", None, graph.path)
-    elif c.viewpoints:
-        vp, world = c.viewpoints[0]
+            if want in (node.def_name, c.values.get(node, "description")):
+                return node, w
+    index = _viewpoint_index(want)
+    if index is not None and 0 <= index < len(c.viewpoints):
+        return c.viewpoints[index]
+    what = f"no viewpoint {index}" if index is not None else f"no viewpoint named {want!r}"
+    raise X3DError(f"{what} (have: {_viewpoint_names(c)})", None, graph.path)
+
+
+def _camera(c: _Collect, options: FlattenOptions, graph: SceneGraph) -> tuple[Camera, bool]:
+    vp, world = _choose_viewpoint(c, options.viewpoint, graph)
     nav = c.navigation[0] if c.navigation else None
     headlight = True if nav is None else bool(c.values.get(nav, "headlight"))
     near, far = 0.125, math.inf
@@ -291,6 +318,15 @@ def _camera(c: _Collect, options: FlattenOptions, graph: SceneGraph) -> tuple[Ca
                        vp.label() if vp else None)
     basis = basis / norms
     eye = world_from_view[:3, 3].copy()
+    override = options.camera
+    if override is not None:
+        if override.fov is not None:
+            if ortho is not None:
+                raise X3DError("--fov is an angle, and this OrthoViewpoint's view is an extent "
+                               "(fieldOfView minX minY maxX maxY): leave --fov out or choose "
+                               "a perspective Viewpoint", vp.loc, vp.label(), "fieldOfView")
+            fov = override.fov
+        eye, basis = override_pose(eye, basis, override, vp.label() if vp else None)
     # avatarSize, visibilityLimit and near/farDistance are in the viewpoint's
     # coordinate system (X3D 23.4.4): scale them by its transformation.
     scale = float(np.cbrt(abs(np.prod(norms))))
@@ -366,6 +402,32 @@ def _fog_of(node: Node, world: np.ndarray, values: FieldValues) -> Fog | None:
     except np.linalg.LinAlgError:
         fog_from_world = np.linalg.pinv(world)
     return Fog(np.asarray(get("color"), float), kind == "EXPONENTIAL", visibility, fog_from_world)
+
+
+def viewpoint_list(graph: SceneGraph, values: FieldValues) -> list[ViewpointInfo]:
+    """Every bindable Viewpoint and OrthoViewpoint of ``graph`` at ``values.time``, in the
+    order (and so with the indices) :func:`flatten` chooses from: traversal order of
+    the main file (not Inlines), skipping what is not drawn (an invisible group, a
+    Switch's other children, an LOD's other levels); a USEd viewpoint once per place."""
+    c = _Collect(values)
+    _root_group(graph, c)
+    infos = []
+    for index, (node, world) in enumerate(c.viewpoints):
+        get = functools.partial(values.get, node)
+        fov = get("fieldOfView")
+        fov = float(fov) if node.type_name == "Viewpoint" else tuple(float(v) for v in fov)
+        world_from_view = world @ tf.translation_matrix(get("position")) @ tf.linear(
+            tf.rotation_matrix(get("orientation")))
+        basis = world_from_view[:3, :3]
+        norms = np.linalg.norm(basis, axis=0)
+        world_orientation = axis_angle(basis / np.where(norms > 0, norms, 1.0))
+        infos.append(ViewpointInfo(
+            index, node.type_name, node.def_name or "", str(get("description")),
+            tuple(float(v) for v in get("position")),
+            tuple(float(v) for v in get("orientation")), fov,
+            tuple(float(v) for v in world_from_view[:3, 3]), world_orientation, index == 0,
+            node.loc.path if node.loc else graph.path, node.loc.line if node.loc else 0))
+    return infos
 
 
 def flatten(graph: SceneGraph, values: FieldValues, size: tuple[int, int],

@@ -215,9 +215,13 @@ class FlattenOptions:
     texture_mode : "modulate" (X3D 4: texture × colour) or "replace" (X3D 3 tables)
     texture_filter : "trilinear" or "xite" (:mod:`x3dtrace.textures.texture`)
     shadows : "x3d" (lights with shadows TRUE), "all" or "none"
+    camera : None, or an :class:`x3dtrace.options.CameraOverride` (read by its
+        attributes ``position``, ``orientation``, ``look_at``, ``fov``: this stage does
+        not import the options layer above it)
+    viewpoint : also an index from 0 into the viewpoints (``viewpoint_list``)
     """
 
-    viewpoint: str | None = None
+    viewpoint: str | int | None = None
     tessellation: int | None = None
     tolerance_px: float = DEFAULT_TOLERANCE_PX
     max_triangles: int = 50_000_000
@@ -227,6 +231,7 @@ class FlattenOptions:
     texture_mode: str = "modulate"
     texture_filter: str = "trilinear"
     shadows: str = "x3d"
+    camera: object = None
 
 
 @dataclasses.dataclass(frozen=True)

@@ -98,6 +98,51 @@ def test_heat_map(capsys, tmp_path, pair):
     assert expected[5, 7].any() and not expected[0, 0].any()
 
 
+
+def test_side_by_side(capsys, tmp_path, pair):
+    """A | grey gap | B | grey gap | heat map, each panel the image's own pixels."""
+    a, b = pair
+    out = tmp_path / "sbs.png"
+    status, text, _ = run(capsys, a, b, "--side-by-side", out)
+    assert status == 1 and f"side by side (A | B | heat map): {out}" in text
+    with Image.open(out) as im:
+        assert im.format == "PNG" and im.size == (3 * W + 2 * 4, H)
+        got = np.asarray(im.convert("RGB"))
+    image_a, image_b = np.asarray(Image.open(a)), np.asarray(Image.open(b))
+    assert_array_equal(got[:, :W], image_a)
+    assert_array_equal(got[:, W + 4:2 * W + 4], image_b)
+    assert (got[:, W:W + 4] == 128).all() and (got[:, 2 * W + 4:2 * W + 8] == 128).all()
+    heat = got[:, 2 * W + 8:]
+    assert heat[5, 7].any() and not heat[np.arange(H) != 5].any()      # only the changed pixel
+
+
+def test_side_by_side_of_a_scene_shows_the_render(capsys, tmp_path):
+    png, out = tmp_path / "cube.png", tmp_path / "sbs.png"
+    image = x3dtrace.to_8bit(x3dtrace.load(SCENES / "cube.x3d").render(32, 24, spp=4))
+    Image.fromarray(image).save(png)
+    status, _, _ = run(capsys, SCENES / "cube.x3d", png, "--side-by-side", out, "-q")
+    assert status == 0
+    got = np.asarray(Image.open(out).convert("RGB"))
+    assert_array_equal(got[:, :32], image)
+    assert not got[:, 2 * 32 + 8:].any()                                # identical: no heat
+
+
+def test_side_by_side_with_an_unknown_suffix_fails_before_rendering(capsys, tmp_path,
+                                                                    monkeypatch):
+    from x3dtrace.diagnostics import compare
+
+    monkeypatch.setattr(compare, "compare_scene", lambda *a, **k: pytest.fail("rendered"))
+    _, b = pair_images(tmp_path)
+    status, out, err = run(capsys, SCENES / "cube.x3d", b, "--side-by-side", tmp_path / "s.xyz")
+    assert status == 2 and out == "" and err.startswith("error: ") and err.count("\n") == 1
+
+
+def pair_images(tmp_path):
+    image = np.zeros((6, 8, 3), np.uint8)
+    Image.fromarray(image).save(tmp_path / "p.png")
+    return tmp_path / "p.png", tmp_path / "p.png"
+
+
 # -- bad input: one line, exit 2 --------------------------------------------------------------
 def one_line_error(capsys, *argv):
     status, out, err = run(capsys, *argv)
@@ -145,9 +190,10 @@ def test_tolerance_out_of_range(pair):
 
 # -- a scene against its own render, and against X_ITE ------------------------------------------
 def test_scene_against_its_own_render(capsys, tmp_path):
-    """The cube rendered at spp 1 and saved is what `compare SCENE PNG` renders."""
+    """The cube rendered at render's default spp (4) and saved is what `compare SCENE PNG`
+    renders by default."""
     png = tmp_path / "cube.png"
-    x3dtrace.save_png(x3dtrace.load(SCENES / "cube.x3d").render(32, 24), png)
+    x3dtrace.save_png(x3dtrace.load(SCENES / "cube.x3d").render(32, 24, spp=4), png)
     status, d = run_json(capsys, SCENES / "cube.x3d", png, "--tolerance", "0")
     assert status == 0 and d["mode"] == "scene" and d["size"] == [32, 24]
     assert d["whole"]["max_abs"] == 0 and d["coverage_mismatch"] == 0
