@@ -3,6 +3,7 @@ small inline scenes."""
 
 from __future__ import annotations
 
+import signal
 import warnings
 from pathlib import Path
 
@@ -17,6 +18,15 @@ requires_shared = pytest.mark.skipif(
     not (COURSE / "3D").is_dir(),
     reason=f"the course scenes are not here ({COURSE}): they live beside the project in "
            "../shared, which a fresh clone of x3dtrace alone does not have")
+
+
+def pytest_configure(config):
+    """Ctrl-C behaves as in a terminal even when the suite runs as a background job:
+    a non-interactive shell starts background commands with SIGINT ignored, which
+    every child process inherits (Python then installs no KeyboardInterrupt handler),
+    and the tests of interrupted renders would see a render that cannot be stopped."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def course(path: str) -> Path:
