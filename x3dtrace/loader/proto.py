@@ -34,6 +34,8 @@ from x3dtrace.loader.scope import (
     event_field,
     file_version,
     local_name,
+    names_a_field,
+    warn_missing_field,
 )
 from x3dtrace.model import fields as F
 from x3dtrace.model.errors import FileLoc, X3DError, warn
@@ -523,6 +525,9 @@ def route(loader, src, from_field, dst, to_field, loc) -> bool:
         out_type = src_end[1].type
     else:
         spec = event_field(src, from_field, output=True)
+        if spec is None and not names_a_field(src, from_field):
+            warn_missing_field(src, from_field, True, loc)
+            return True
         if spec is None:
             raise X3DError(f"{src.label()} has no output field {from_field!r}", loc, "ROUTE",
                            "fromField")
@@ -532,6 +537,9 @@ def route(loader, src, from_field, dst, to_field, loc) -> bool:
         in_type = dst_end[1].type
     else:
         spec = event_field(dst, to_field, output=False)
+        if spec is None and not names_a_field(dst, to_field):
+            warn_missing_field(dst, to_field, False, loc)
+            return True
         if spec is None:
             raise X3DError(f"{dst.label()} has no input field {to_field!r}", loc, "ROUTE",
                            "toField")

@@ -98,3 +98,24 @@ def event_field(node: Node, name: str, output: bool):
         if spec is not None and spec.access is Access.INOUT:
             return spec
     return None
+
+
+def names_a_field(node: Node, name: str) -> bool:
+    """Does ``name`` name a field of ``node`` at all (itself, or ``set_x``/``x_changed``
+    of a field ``x``), whatever its access?  A ROUTE naming none is skipped with a
+    warning, as browsers do; one naming a field of the wrong access is an error."""
+    if node.type.field(name) is not None:
+        return True
+    for prefix, suffix in (("set_", ""), ("", "_changed")):
+        if name.startswith(prefix) and name.endswith(suffix) and len(name) > len(prefix + suffix):
+            base = name[len(prefix):len(name) - len(suffix)]
+            if node.type.field(base) is not None:
+                return True
+    return False
+
+
+def warn_missing_field(node: Node, name: str, output: bool, loc) -> None:
+    """The warning for a ROUTE naming a field ``node`` lacks: the ROUTE is skipped."""
+    kind = "output" if output else "input"
+    warn(f"{node.label()} has no {kind} field {name!r}; the ROUTE is skipped", loc, "ROUTE",
+         "fromField" if output else "toField")

@@ -20,6 +20,24 @@ from x3dtrace.model.nodes import REGISTRY, FieldSpec
 from x3dtrace.model.scripts import ScriptType, Source
 
 _INLINE = re.compile(r"^\s*(ecmascript|javascript|vrmlscript):", re.IGNORECASE)
+#: A url in another scripting language: ``castlescript:``, ``compiled_script:``, ``java:``…
+_LANGUAGE = re.compile(r"^\s*([A-Za-z][A-Za-z0-9_+.-]*script[A-Za-z0-9_]*|java|python|lua):"
+                       r"(?!//)", re.IGNORECASE)
+#: How messages name the languages browsers other than x3dtrace run.
+_LANGUAGE_NAMES = {"castlescript": "CastleScript", "compiled_script": "Castle compiled_script",
+                   "java": "Java", "python": "Python", "lua": "Lua"}
+
+
+def script_language(url: str) -> str | None:
+    """The name of the scripting language ``url`` is written in when it is not
+    ECMAScript (``"CastleScript"`` for ``castlescript:…``), else None."""
+    if _INLINE.match(url):
+        return None
+    match = _LANGUAGE.match(url)
+    if match is None:
+        return None
+    word = match.group(1)
+    return _LANGUAGE_NAMES.get(word.lower(), word)
 
 
 # -- loading ----------------------------------------------------------------------
@@ -73,11 +91,16 @@ def _source(loader, elem, scope, label: str) -> Source | None:
     except F.FieldParseError:
         url_values = ()                      # the loader reports the bad value
     urls.extend((u, elem.sourceline or 0) for u in url_values)
-    tried = []
+    tried, languages = [], []
     for text, line in urls:
         match = _INLINE.match(text)
         if match:
             return Source(text[match.end():], scope.path, line)
+        language = script_language(text)
+        if language is not None:
+            if language not in languages:
+                languages.append(language)
+            continue
         stripped = text.strip()
         if "\n" in stripped or not stripped.lower().endswith((".js", ".mjs")):
             if "\n" in stripped or "(" in stripped:
@@ -102,6 +125,13 @@ def _source(loader, elem, scope, label: str) -> Source | None:
             continue
         loader.record(target, stripped, base, loc, label)
         return Source(code, str(target), 1)
+    if languages:
+        names = " and ".join(languages)
+        verb = "is" if len(languages) == 1 else "are"
+        also = f" (and no ECMAScript in {', '.join(map(repr, tried))})" if tried else ""
+        warn(f"{names} {verb} not supported{also}; the Script sends no events", loc, label,
+             "url")
+        return None
     warn(f"no ECMAScript source found (tried {', '.join(map(repr, tried)) or 'nothing'}); "
          "the Script sends no events", loc, label, "url")
     return None

@@ -32,6 +32,8 @@ from x3dtrace.loader.scope import (
     event_field,
     file_version,
     local_name,
+    names_a_field,
+    warn_missing_field,
 )
 from x3dtrace.model import fields as F
 from x3dtrace.model.errors import FileLoc, X3DError, warn
@@ -532,10 +534,16 @@ class _Loader:
             if proto.route(self, src, names["fromField"], dst, names["toField"], loc):
                 continue
             out_spec = event_field(src, names["fromField"], output=True)
+            if out_spec is None and not names_a_field(src, names["fromField"]):
+                warn_missing_field(src, names["fromField"], True, loc)
+                continue
+            in_spec = event_field(dst, names["toField"], output=False)
+            if in_spec is None and not names_a_field(dst, names["toField"]):
+                warn_missing_field(dst, names["toField"], False, loc)
+                continue
             if out_spec is None:
                 raise X3DError(f"{src.label()} has no output field {names['fromField']!r}", loc,
                                "ROUTE", "fromField")
-            in_spec = event_field(dst, names["toField"], output=False)
             if in_spec is None:
                 raise X3DError(f"{dst.label()} has no input field {names['toField']!r}", loc,
                                "ROUTE", "toField")

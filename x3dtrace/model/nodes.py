@@ -98,7 +98,8 @@ ROLES = {
     "navigation": "a bindable NavigationInfo (frame/flatten.py)",
     "background": "a bindable background (frame/flatten.py)",
     "fog": "a bindable Fog (frame/flatten.py)",
-    "sensor": "a sensor (those driven by a user are accepted and ignored)",
+    "sensor": "a sensor (Proximity, Visibility and LoadSensor: animation/sensors.py; "
+              "those driven by a user are accepted and ignored)",
     "timesensor": "evaluated in closed form (animation/timesensor.py, events.py)",
     "interpolator": "an event utility driven by events (animation/events.py)",
     "script": "declares its own fields (load/script_decl.py, animation/script.py)",
@@ -490,7 +491,9 @@ declare("LineSet", "geometry", _LINE_PROPERTIES + [f(F.MFInt32, "vertexCount", (
 declare("PointSet", "geometry", _LINE_PROPERTIES, roles=_LINES, supported=LINES_DRAWN)
 
 # Sensors and sound: accepted and ignored (a still frame has no user, no audio),
-# declared with their real fields so ROUTEs from and to them validate.
+# declared with their real fields so ROUTEs from and to them validate; ProximitySensor,
+# VisibilitySensor and LoadSensor need no user and send their events
+# (animation/sensors.py, animation/history.py).
 _SENSOR = [f(F.SFString, "description", ""), f(F.SFBool, "enabled", True),
            f(F.SFBool, "isActive", False, O)]
 _POINTING = _SENSOR + [f(F.SFBool, "isOver", False, O)]

@@ -302,10 +302,7 @@ ROUTE_HEAD = ('\n<TimeSensor DEF="ts"/>\n<ScalarInterpolator DEF="si"/>\n'
      r"ROUTE\.toNode: no node DEF 'nope'"),
     ('fromNode="nada" fromField="fraction_changed" toNode="si" toField="set_fraction"',
      r"ROUTE\.fromNode: no node DEF 'nada'"),
-    ('fromNode="ts" fromField="fraction_changed" toNode="si" toField="set_frac"',
-     r"ROUTE\.toField: ScalarInterpolator 'si' has no input field 'set_frac'"),
-    ('fromNode="ts" fromField="fraction" toNode="si" toField="set_fraction"',
-     r"ROUTE\.fromField: TimeSensor 'ts' has no output field 'fraction'"),
+    # A field the node lacks altogether is a warning (tests/features/test_going_on.py).
     ('fromNode="ts" fromField="fraction_changed" toNode="si" toField="value_changed"',
      r"ROUTE\.toField: .* no input field 'value_changed'"),
     ('fromNode="ts" fromField="fraction_changed" toNode="tr" toField="translation"',
