@@ -13,7 +13,8 @@ its declaration, not kept by hand:
   metadata (containerField ``metadata``) or pure information (WorldInfo), or
   it is a geometry node that no tessellation builder handles.
 * **rendered**: everything else: drawn (geometry, appearance, lights,
-  viewpoints, backgrounds…) or evaluated for animation (TimeSensor,
+  viewpoints, backgrounds…) or evaluated for animation (TimeSensor, the sensors
+  that need no user (role ``autosensor``),
   interpolators, sequencers, event utilities).
 
 Then the X3D 4.0 node types (ISO/IEC 19775-1:2023, listed per component in

@@ -100,6 +100,8 @@ ROLES = {
     "fog": "a bindable Fog (frame/flatten.py)",
     "sensor": "a sensor (Proximity, Visibility and LoadSensor: animation/sensors.py; "
               "those driven by a user are accepted and ignored)",
+    "autosensor": "a sensor that needs no user: its events are computed from the camera "
+                  "and the scene (animation/sensors.py)",
     "timesensor": "evaluated in closed form (animation/timesensor.py, events.py)",
     "interpolator": "an event utility driven by events (animation/events.py)",
     "script": "declares its own fields (load/script_decl.py, animation/script.py)",
@@ -501,6 +503,7 @@ _DRAG = _POINTING + [f(F.SFBool, "autoOffset", True), f(F.SFVec3f, "trackPoint_c
 _REGION = _SENSOR + [f(F.SFVec3f, "center", (0, 0, 0)), f(F.SFVec3f, "size", (0, 0, 0)),
                      f(F.SFTime, "enterTime", 0.0, O), f(F.SFTime, "exitTime", 0.0, O)]
 _IGNORED = {"sensor"}
+_NO_USER = {"sensor", "autosensor"}     # events from the camera and the scene
 # -- H-Anim (ISO/IEC 19774): joints and sites are transforms, segments groups; the
 # humanoid draws its skeleton and its skin (in the bind pose: skinning is not applied).
 _HANIM_TRANSFORM = [
@@ -557,11 +560,11 @@ declare("CylinderSensor", "children", _DRAG + [
 declare("ProximitySensor", "children", _REGION + [
     f(F.SFVec3f, "centerOfRotation_changed", (0, 0, 0), O),
     f(F.SFRotation, "orientation_changed", (0, 0, 1, 0), O),
-    f(F.SFVec3f, "position_changed", (0, 0, 0), O)], roles=_IGNORED)
+    f(F.SFVec3f, "position_changed", (0, 0, 0), O)], roles=_NO_USER)
 declare("TransformSensor", "children", _REGION + [
     f(F.SFRotation, "orientation_changed", (0, 0, 1, 0), O), f(F.SFVec3f, "position_changed", (0, 0, 0), O),
     f(F.SFNode, "targetObject")], roles=_IGNORED)
-declare("VisibilitySensor", "children", _REGION, roles=_IGNORED)
+declare("VisibilitySensor", "children", _REGION, roles=_NO_USER)
 declare("KeySensor", "children", _SENSOR + [
     f(F.SFInt32, "actionKeyPress", 0, O), f(F.SFInt32, "actionKeyRelease", 0, O),
     f(F.SFBool, "altKey", False, O), f(F.SFBool, "controlKey", False, O),
@@ -572,7 +575,7 @@ declare("StringSensor", "children", _SENSOR + [
     f(F.SFString, "finalText", "", O)], roles=_IGNORED)
 declare("LoadSensor", "children", _SENSOR + [
     f(F.SFTime, "timeOut", 0.0), f(F.MFNode, "watchList"), f(F.SFBool, "isLoaded", False, O),
-    f(F.SFTime, "loadTime", 0.0, O), f(F.SFFloat, "progress", 0.0, O)], roles=_IGNORED)
+    f(F.SFTime, "loadTime", 0.0, O), f(F.SFFloat, "progress", 0.0, O)], roles=_NO_USER)
 declare("Sound", "children", [
     f(F.SFString, "description", ""), f(F.SFVec3f, "direction", (0, 0, 1)),
     f(F.SFBool, "enabled", True), f(F.SFFloat, "intensity", 1.0),
