@@ -3,7 +3,8 @@
 >>> import x3dtrace
 >>> scene = x3dtrace.load("scenes/cube.x3d")
 >>> image = scene.render(320, 240, spp=4)          # (240, 320, 3) float32, linear
->>> x3dtrace.save_png(image, "cube.png")
+>>> x3dtrace.save(image, "cube.png")               # or .exr, .tif, .jpg, .webp
+>>> x3dtrace.read_metadata("cube.png")             # {"x3dtrace": version}; render's say more
 >>> x3dtrace.render_many(["a.x3d", "b.x3d"], "out/{stem}.png", 320, 240)   # [StillResult, …]
 
 The public API is the names in ``__all__``.  ``import x3dtrace`` loads only the
@@ -25,7 +26,9 @@ _LAZY = {
     "Scene": "x3dtrace.scene",
     "load": "x3dtrace.scene",
     "loads": "x3dtrace.scene",
+    "save": "x3dtrace.output.image",
     "save_png": "x3dtrace.output.image",
+    "read_metadata": "x3dtrace.output.image",
     "to_8bit": "x3dtrace.output.image",
     "render_many": "x3dtrace.output.stills",
     "StillResult": "x3dtrace.output.stills",

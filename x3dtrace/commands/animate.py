@@ -1,7 +1,10 @@
 """``x3dtrace animate SCENE -o frames/frame_%04d.png``: a frame sequence or animation file.
 
 Frame k is the scene at ``start + k/fps`` seconds, exactly what
-``x3dtrace render --time start+k/fps`` gives with the same options.
+``x3dtrace render --time start+k/fps`` gives with the same options: frame files take
+the formats of ``render`` (the pattern's suffix: .png, .jpg, .webp, .tif, .exr, with
+``--bit-depth`` and ``--quality``) and carry the same metadata, so ``--resume`` keeps
+a frame file only when its metadata says it is this run's frame.
 
 ``--jobs N`` renders in N processes, this one included, each on max(1, CPUs // N)
 threads unless ``--threads`` says otherwise.  This process renders the first two frames
@@ -18,6 +21,7 @@ from __future__ import annotations
 import sys
 
 from x3dtrace.commands.options import add_scene_options, positive_int, render_kwargs
+from x3dtrace.commands.render import add_format_options
 from x3dtrace.model.errors import X3DError
 
 #: Samples per pixel: the same default as ``render``, so a frame equals the still.
@@ -48,7 +52,9 @@ def default_duration(scene) -> float:
 def run(args) -> int:
     from x3dtrace.commands.options import load_scene
     from x3dtrace.output.sequence import (
+        AnimationFile,
         SequenceJob,
+        check_output,
         frame_count,
         frame_times,
         parse_output,
@@ -66,6 +72,10 @@ def run(args) -> int:
 
         check_scheduler(args.scheduler)                # bad address, no dask: fail now
     output = parse_output(args.output)                 # bad output: fail before loading
+    if args.resume and isinstance(output, AnimationFile):
+        raise X3DError(f"--resume needs frame files (a %d pattern): {args.output} is "
+                       "written whole at the end")
+    check_output(output, args.bit_depth, args.quality, args.alpha)
     scene = load_scene(args)                           # errors and warnings, once, here
     if args.frames is not None:
         count = args.frames
@@ -81,7 +91,8 @@ def run(args) -> int:
             options["threads"] = 1                     # one thread per cluster task
     width, height = args.size
     job = SequenceJob(args.scene, width, height, spp=args.spp, options=options,
-                      alpha=args.alpha, allow_outside=tuple(args.allow_outside))
+                      alpha=args.alpha, allow_outside=tuple(args.allow_outside),
+                      bit_depth=args.bit_depth, quality=args.quality)
     report = render_sequence(job, times, output, fps=args.fps, jobs=args.jobs,
                              resume=args.resume, scene=scene, scheduler=args.scheduler,
                              shared_path=args.shared_path,
@@ -114,7 +125,9 @@ def add_parser(sub) -> None:
                                  "--jobs processes; 1 with --scheduler)"}})
     p.add_argument("-o", "--output", required=True,
                    help="frame pattern with %%d, e.g. frames/frame_%%04d.png (numbered from "
-                        "0), or one file: .gif, .apng, .webp, .mp4 (needs x3dtrace[video])")
+                        "0; .jpg, .webp, .tif or .exr frames too), or one file: .gif, .apng, "
+                        ".webp, .mp4 (needs x3dtrace[video])")
+    add_format_options(p)
     p.add_argument("--fps", type=_positive_float, default=24.0, help="frames per second "
                    "(default 24)")
     p.add_argument("--start", type=float, default=0.0, help="time of frame 0, seconds after "
@@ -142,7 +155,9 @@ def add_parser(sub) -> None:
                         "files at the same paths as here (a shared file system) instead of "
                         "receiving a copy with the tasks")
     p.add_argument("--resume", action="store_true",
-                   help="skip frame files that already exist (frame patterns only)")
+                   help="keep frame files that already exist with this run's scene, time, "
+                        "size and options in their metadata; render the others (frame "
+                        "patterns only)")
     p.add_argument("--alpha", action="store_true",
                    help="RGBA, transparent where no surface is hit (PNG frames, .apng, .webp)")
     p.add_argument("-q", "--quiet", action="store_true",

@@ -22,7 +22,7 @@ or id.  The rays, hits and normals are the renderer's own
 the kernel's shading normals).  A pass shows the first visible surface, even a
 translucent one (the colour pass composites what lies behind it).
 
-On disk (:func:`save_pass`): ``FILE.png`` is an 8-bit picture of the pass and
+On disk (:func:`save_pass`): ``FILE.png`` is a picture of the pass and
 ``FILE.npy`` the exact array above; ``position`` and ``uv`` also write
 ``FILE.mask.npy``, (h, w) bool, True where the pass has a value (their 0 is
 a valid value).  Pictures: normal = the values (the classic normal-map
@@ -30,7 +30,15 @@ colours; black background); depth = grey, white at the nearest hit down to
 10 % at the farthest, black background; position = each axis scaled to the
 hits' bounding box; id = one colour per shape, black background; uv =
 (s, t, 0) clipped to [0, 1]; position and uv are RGBA, transparent where the
-mask is False.
+mask is False (black where the format has no alpha: JPEG).
+
+The picture's suffix says its format, as for a still (.png 8 or 16 bits, .jpg,
+.webp, .tif 8 or 16 bits: the picture above quantised; checked before anything is
+written).  ``FILE.exr`` holds the values themselves instead, float32 (half at 16
+bits), one channel per component (:data:`EXR_CHANNELS`): color and normal R, G, B;
+depth Z (inf where nothing is hit); position R, G, B = x, y, z and uv R, G = s, t,
+each with A = the mask (1 where the pass has a value); id a channel ``id`` (float32
+whatever the depth: exact below 2^24, −1 where nothing is hit).
 """
 
 from __future__ import annotations
@@ -43,12 +51,22 @@ import numpy as np
 from x3dtrace.diagnostics.probe import FrameSetup, cast_rows, eye_distance, hit_normals, prepare
 from x3dtrace.frame.types import FrameScene
 from x3dtrace.model.errors import X3DError
-from x3dtrace.output.image import atomic_write, to_8bit, write_image
+from x3dtrace.output.image import (
+    atomic_write,
+    output_spec,
+    to_8bit,
+    to_16bit,
+    write_channels,
+    write_image,
+)
 from x3dtrace.render import run_tiles, tile_bounds
 
 KINDS = ("color", "normal", "depth", "position", "id", "uv")
 #: Passes whose values cannot mark "no value" themselves: they get a mask file.
 MASKED = ("position", "uv")
+#: The EXR channels of each pass, in the order of its components (then A = the mask).
+EXR_CHANNELS = {"color": ("R", "G", "B"), "normal": ("R", "G", "B"), "depth": ("Z",),
+                "position": ("R", "G", "B"), "id": ("id",), "uv": ("R", "G")}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -159,27 +177,39 @@ def shapes_with_texcoords(setup: FrameSetup) -> np.ndarray:
 # -- pictures and files -------------------------------------------------------------------
 
 
-def visualise(kind: str, values: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-    """(h, w, 3) or (h, w, 4) uint8 picture of a pass's ``values`` (module docstring).
+def _default_mask(kind: str, values: np.ndarray) -> np.ndarray:
+    return (np.isfinite(values) if kind == "depth" else values >= 0 if kind == "id"
+            else np.ones(values.shape[:2], bool))
+
+
+def visualise(kind: str, values: np.ndarray, mask: np.ndarray | None = None,
+              bit_depth: int = 8) -> np.ndarray:
+    """(h, w, 3) or (h, w, 4) uint8 picture of a pass's ``values`` (module docstring);
+    uint16 with ``bit_depth`` 16 (the same picture, :func:`~x3dtrace.output.image.to_16bit`).
 
     mask : (h, w) bool where the pass has a value (default: depth finite, id ≥ 0,
     else everywhere).
     """
+    return (to_16bit if bit_depth == 16 else to_8bit)(picture(kind, values, mask))
+
+
+def picture(kind: str, values: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    """The picture of :func:`visualise` before quantisation: (h, w, 3|4) float, [0, 1]
+    but for color and normal (clamped when quantised)."""
     check_kind(kind)
     if mask is None:
-        mask = (np.isfinite(values) if kind == "depth" else values >= 0 if kind == "id"
-                else np.ones(values.shape[:2], bool))
+        mask = _default_mask(kind, values)
     if kind in ("color", "normal"):
-        return to_8bit(values)
+        return values
     if kind == "depth":
         grey = np.zeros(values.shape)
         if mask.any():
             d = values[mask]
             lo, hi = float(d.min()), float(d.max())
             grey[mask] = 1.0 - 0.9 * (d - lo) / (hi - lo) if hi > lo else 1.0
-        return to_8bit(np.repeat(grey[..., None], 3, axis=-1))
+        return np.repeat(grey[..., None], 3, axis=-1)
     if kind == "id":
-        return to_8bit(id_colors(values))
+        return id_colors(values)
     if kind == "position":
         rgb = np.zeros(values.shape)
         if mask.any():
@@ -189,7 +219,7 @@ def visualise(kind: str, values: np.ndarray, mask: np.ndarray | None = None) -> 
             rgb[mask] = np.where(span > 0, (p - lo) / np.where(span > 0, span, 1.0), 0.5)
     else:                                                   # uv
         rgb = np.concatenate([values, np.zeros(values.shape[:2] + (1,))], axis=-1)
-    return to_8bit(np.concatenate([rgb, mask[..., None].astype(np.float64)], axis=-1))
+    return np.concatenate([rgb, mask[..., None].astype(np.float64)], axis=-1)
 
 
 def id_colors(ids: np.ndarray) -> np.ndarray:
@@ -208,7 +238,8 @@ def id_colors(ids: np.ndarray) -> np.ndarray:
 
 
 def pass_paths(png_path, kind: str) -> list[Path]:
-    """[FILE.png, FILE.npy] (+ FILE.mask.npy for position and uv) for ``-o FILE.png``."""
+    """[FILE.png, FILE.npy] (+ FILE.mask.npy for position and uv) for ``-o FILE.png``
+    (or FILE.exr, FILE.tif, …)."""
     png = Path(png_path)
     paths = [png, png.with_suffix(".npy")]
     if kind in MASKED:
@@ -216,21 +247,64 @@ def pass_paths(png_path, kind: str) -> list[Path]:
     return paths
 
 
-def save_pass(passes: Passes, kind: str, png_path) -> list[Path]:
-    """Write pass ``kind`` of ``passes``: picture, exact values, mask (position, uv)."""
-    return save_arrays(kind, passes.values(kind), passes.mask(kind), png_path)
+def save_pass(passes: Passes, kind: str, png_path, **output) -> list[Path]:
+    """Write pass ``kind`` of ``passes``: picture, exact values, mask (position, uv);
+    output : :func:`save_arrays`'s bit_depth, quality, metadata."""
+    return save_arrays(kind, passes.values(kind), passes.mask(kind), png_path, **output)
 
 
-def save_arrays(kind: str, values: np.ndarray, mask: np.ndarray | None, png_path) -> list[Path]:
-    """Write FILE.png (:func:`visualise`), FILE.npy (``values`` as they are) and, for
-    position and uv, FILE.mask.npy; return the paths.  Each file is written whole
-    under a temporary name, then renamed."""
+def check_pass_output(path, kind: str, bit_depth: int | None = None,
+                      quality: int | None = None):
+    """The :class:`~x3dtrace.output.image.OutputSpec` of pass ``kind``'s picture at
+    ``path``; X3DError naming the path for a suffix, bit depth or quality that does not
+    fit (before any work)."""
+    check_kind(kind)
+    return output_spec(path, bit_depth, quality)
+
+
+def exr_channels(kind: str, values: np.ndarray, mask: np.ndarray | None,
+                 bit_depth: int = 32) -> dict:
+    """{EXR channel name: (h, w) array} of a pass (module docstring; :data:`EXR_CHANNELS`)."""
+    dtype = np.float32 if bit_depth == 32 or kind == "id" else np.float16
+    values = np.asarray(values)
+    parts = values[..., None] if values.ndim == 2 else values
+    channels = {name: parts[..., i].astype(dtype) for i, name in enumerate(EXR_CHANNELS[kind])}
+    if kind in MASKED:
+        channels["A"] = (np.ones(values.shape[:2], bool) if mask is None else mask).astype(dtype)
+    return channels
+
+
+def save_arrays(kind: str, values: np.ndarray, mask: np.ndarray | None, png_path, *,
+                bit_depth: int | None = None, quality: int | None = None,
+                metadata: dict | None = None) -> list[Path]:
+    """Write the picture FILE.png (:func:`visualise`; or the format of the suffix, EXR
+    holding the values: module docstring), FILE.npy (``values`` as they are) and, for
+    position and uv, FILE.mask.npy; return the paths.  The picture's format is checked
+    before anything is written, and each file is written whole under a temporary name,
+    then renamed.
+
+    bit_depth, quality : as :func:`x3dtrace.save`; metadata : a dict stored in the
+    picture (:func:`x3dtrace.output.image.read_metadata`).
+    """
+    spec = check_pass_output(png_path, kind, bit_depth, quality)
     paths = pass_paths(png_path, kind)
-    write_image(paths[0], visualise(kind, values, mask), ".png")
+    if spec.format.floats:
+        channels = exr_channels(kind, values, mask, spec.bit_depth)
+        atomic_write(paths[0], lambda tmp: _write_exr(tmp, channels, metadata))
+    else:
+        image = visualise(kind, values, mask, spec.bit_depth)
+        if image.shape[-1] == 4 and not spec.format.alpha:
+            image = image[..., :3]                      # black where there is no value
+        write_image(paths[0], image, spec.suffix, metadata=metadata, quality=spec.quality)
     _save_npy(paths[1], values)
     if kind in MASKED:
         _save_npy(paths[2], mask if mask is not None else np.ones(values.shape[:2], bool))
     return paths
+
+
+def _write_exr(tmp, channels: dict, metadata: dict | None) -> None:
+    with open(tmp, "wb") as fh:
+        write_channels(fh, channels, metadata)
 
 
 def _save_npy(path: Path, array: np.ndarray) -> None:

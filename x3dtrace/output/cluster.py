@@ -65,6 +65,7 @@ from pathlib import Path, PurePosixPath
 
 from x3dtrace.model.errors import X3DError, X3DWarning
 from x3dtrace.model.urls import is_under
+from x3dtrace.output.metadata import options_digest
 
 __all__ = ["ClusterJob", "FrameResult", "SceneBundle", "check_scheduler", "connect",
            "content_digest", "frame_key", "frame_results", "options_digest", "parse_scheduler",
@@ -178,22 +179,6 @@ def scene_bundle(scene, allow_outside=(), check_layout: bool = True) -> SceneBun
 
 
 # -- task keys -----------------------------------------------------------------------------
-def options_digest(job, encode: str = "png") -> str:
-    """sha256 hex of what, besides the scene and the time, decides a frame's bytes: size,
-    alpha, the render options that can change a pixel (spp and the job's options with the
-    defaults filled in, less those declared ``pixels=False`` such as threads:
-    :meth:`x3dtrace.options.RenderOptions.pixel_options`), the result's encoding and the
-    x3dtrace version."""
-    from x3dtrace._version import __version__
-    from x3dtrace.options import RenderOptions
-
-    pixels = RenderOptions(spp=job.spp, **job.options).pixel_options()
-    payload = {"x3dtrace": __version__, "width": job.width, "height": job.height,
-               "alpha": bool(job.alpha), "encode": encode, "options": pixels}
-    text = json.dumps(payload, sort_keys=True, separators=(",", ":"), default=repr)
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
 def frame_key(content: str, k: int, t: float, options: str) -> str:
     """The dask key of frame k at time t: ``x3dtrace-frame-000012-<32 hex>``."""
     text = f"{content}|{options}|{int(k)}|{float(t)!r}"
@@ -208,7 +193,9 @@ class ClusterJob:
     scene : the scene relative to the bundle (bundle mode) or its absolute path (shared)
     allow_outside : relative to the bundle (bundle mode) or absolute (shared)
     client_root : the client folder the bundle came from (messages name it, not the copy)
-    encode : "png" (PNG bytes) or "array" ((h, w, 3|4) uint8)
+    encode : "file" (the bytes of the frame file ``output`` describes), "png" (8-bit
+        PNG bytes, no metadata) or "array" ((h, w, 3|4) uint8)
+    output : with "file", the frame files' (OutputSpec, metadata without the time)
     """
 
     digest: str
@@ -223,11 +210,12 @@ class ClusterJob:
     alpha: bool
     encode: str
     version: str
+    output: tuple | None = None
 
 
 @dataclasses.dataclass
 class FrameResult:
-    """A rendered frame as a task returns it: ``data`` is PNG bytes or a uint8 array;
+    """A rendered frame as a task returns it: ``data`` is file bytes or a uint8 array;
     ``error`` the one-line scene error (then data is None)."""
 
     k: int
@@ -430,7 +418,7 @@ def _load_scene(job: ClusterJob, folder: Path | None):
 def render_frame(job: ClusterJob, k: int, t: float, bundle: SceneBundle | None) -> FrameResult:
     """The frame task: render frame k at time t and encode it (runs on a worker)."""
     from x3dtrace._version import __version__
-    from x3dtrace.output.image import encode, to_8bit_image
+    from x3dtrace.output.image import encode, encode_still, to_8bit_image
 
     _collect_warnings()
     if job.version != __version__:
@@ -446,8 +434,13 @@ def render_frame(job: ClusterJob, k: int, t: float, bundle: SceneBundle | None) 
                                              **job.options)
         except X3DError as exc:                 # final: returned, so it is not retried
             return FrameResult(k, t, None, {}, [], _client_text(str(exc), folder, job))
-        image = to_8bit_image(result.color, result.alpha if job.alpha else None)
-        data = encode(image, ".png") if job.encode == "png" else image
+        alpha = result.alpha if job.alpha else None
+        if job.encode == "file":
+            spec, meta = job.output
+            data = encode_still(result.color, spec, alpha, {**meta, "time": float(t)})
+        else:
+            image = to_8bit_image(result.color, alpha)
+            data = encode(image, ".png") if job.encode == "png" else image
         messages = [(c, _client_text(m, folder, job)) for c, m in records]
         return FrameResult(k, t, data, dict(result.timings), messages)
     finally:
@@ -584,13 +577,15 @@ class _DeferredSignals:
 
 
 def frame_results(job, items, scene, scheduler, *, shared_path: bool = False,
-                  retries: int = RETRIES):
+                  retries: int = RETRIES, output: tuple | None = None):
     """Render ``items`` [(k, t, path or None)] of a SequenceJob on a cluster; yield the
     frames (``x3dtrace.output.frames.RenderedFrame``) as they complete.
 
-    A path: the PNG bytes are written there atomically and the frame's image is None;
-    None: the frame carries its (h, w, 3|4) uint8 image.  Closing the generator cancels
-    the frames not yet done and closes what :func:`connect` opened.
+    A path: the file's bytes are written there atomically and the frame's image is None
+    (``output``: (OutputSpec, metadata without the time) of the frame files, which the
+    workers encode; None: 8-bit PNG without metadata); None: the frame carries its
+    (h, w, 3|4) uint8 image.  Closing the generator cancels the frames not yet done and
+    closes what :func:`connect` opened.
     """
     from x3dtrace._version import __version__
     from x3dtrace.output.frames import RenderedFrame
@@ -600,7 +595,8 @@ def frame_results(job, items, scene, scheduler, *, shared_path: bool = False,
     if "resource_roots" in job.options:
         raise X3DError("resource_roots cannot be sent to cluster workers; use allow_outside")
     bundle = scene_bundle(scene, job.allow_outside, check_layout=not shared_path)
-    encode = "png" if all(path is not None for _, _, path in items) else "array"
+    files = all(path is not None for _, _, path in items)
+    encode = ("file" if output is not None else "png") if files else "array"
     if shared_path:
         scene_path, allowed = str(Path(scene.graph.path).resolve()), tuple(
             str(Path(d).resolve()) for d in job.allow_outside)
@@ -608,8 +604,11 @@ def frame_results(job, items, scene, scheduler, *, shared_path: bool = False,
         scene_path, allowed = bundle.scene, bundle.allow_outside
     spec = ClusterJob(bundle.digest, scene_path, allowed, shared_path, bundle.root, job.width,
                       job.height, job.spp, dict(job.options), bool(job.alpha), encode,
-                      __version__)
-    options = options_digest(job, encode)
+                      __version__, output if encode == "file" else None)
+    options = options_digest(job, output[0].key if encode == "file" else encode)
+    if encode == "file":                # the metadata is in the bytes (the client's path)
+        text = json.dumps(output[1], sort_keys=True, default=repr)
+        options = hashlib.sha256(f"{options}|{text}".encode()).hexdigest()
     paths = {k: path for k, _, path in items}
     with _DeferredSignals() as interrupts, connect(scheduler) as client:
         interrupts.check()

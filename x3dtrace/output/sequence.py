@@ -26,16 +26,23 @@ ready (:func:`share_threads`), unless the job's options fix them.
 
 Writers
 -------
-* A pattern with one ``%d`` conversion (``frame_%04d.png``) writes one PNG per
+* A pattern with one ``%d`` conversion (``frame_%04d.png``) writes one file per
   frame, named by k (0-based), each atomically (temporary name, then rename),
-  so a frame file that exists is complete.  ``resume`` skips the frames whose
-  file exists with the right size and mode, and removes temporary files an
-  interrupted run left behind.
+  so a frame file that exists is complete.  Its suffix says the format, as for a
+  still (.png, .jpg, .webp, .tif, .exr: :data:`x3dtrace.output.image.FORMATS`, with
+  the job's ``bit_depth`` and ``quality``), and each file carries the metadata of
+  its render (:mod:`x3dtrace.output.metadata`): a frame file is the bytes
+  ``render --time`` writes.  ``resume`` keeps the frames whose file exists with
+  metadata matching the run (scene and its files' content, time, size, options
+  digest, version: :data:`~x3dtrace.output.metadata.RESUME_KEYS`), renders the
+  others again, and removes temporary files an interrupted run left behind.
 * ``.gif``, ``.apng``, ``.webp`` (pillow) and ``.mp4`` (imageio-ffmpeg, the
   ``video`` extra) are written whole, atomically, once every frame is ready
   (mp4 streams frames in order as they arrive).  Frame durations are rounded
   so that frame k starts at round(k/fps) in the format's time unit, which keeps
-  playback in step with the scene clock (GIF counts centiseconds).
+  playback in step with the scene clock (GIF counts centiseconds).  A GIF's frames
+  share one palette made from samples of every frame, and are dithered to it
+  (:mod:`x3dtrace.output.palette`).
 """
 
 from __future__ import annotations
@@ -61,15 +68,19 @@ from x3dtrace.model.errors import X3DError, X3DWarning
 from x3dtrace.output.frames import RenderedFrame
 from x3dtrace.output.image import (
     ANIMATIONS,
+    FORMATS,
+    OutputSpec,
     atomic_write,
-    save_png,
+    output_spec,
+    read_metadata,
     to_8bit_image,
     write_animation,
+    write_still,
 )
 
-__all__ = ["AnimationFile", "FrameFiles", "SequenceJob", "SequenceReport", "frame_count",
-           "frame_times", "parse_output", "render_sequence", "share_threads", "worker_start_s",
-           "workers_pay", "STAGES"]
+__all__ = ["AnimationFile", "FrameFiles", "SequenceJob", "SequenceReport", "check_output",
+           "frame_count", "frame_times", "parse_output", "render_sequence", "share_threads",
+           "worker_start_s", "workers_pay", "STAGES"]
 
 #: The stages of RenderResult.timings that add up to a frame (cast and shade are summed
 #: over the render's threads, so they can exceed the wall time spent tracing).
@@ -118,7 +129,8 @@ _CONVERSION = re.compile(r"%(?:%|0?\d*d)")
 
 @dataclasses.dataclass(frozen=True)
 class FrameFiles:
-    """One PNG per frame: ``pattern % k`` (printf ``%d``, e.g. ``frames/frame_%04d.png``)."""
+    """One file per frame: ``pattern % k`` (printf ``%d``, e.g. ``frames/frame_%04d.png``),
+    in the format of the pattern's suffix."""
 
     pattern: str
 
@@ -136,7 +148,8 @@ class AnimationFile:
 
 
 def parse_output(target) -> FrameFiles | AnimationFile:
-    """A frame pattern (``%d`` and .png) or an animation file (.gif, .apng, .webp, .mp4).
+    """A frame pattern (``%d`` and a still suffix: .png, .jpg, .webp, .tif, .exr) or an
+    animation file (.gif, .apng, .webp, .mp4).
 
     Raises X3DError with a one-line reason for anything else.
     """
@@ -147,8 +160,9 @@ def parse_output(target) -> FrameFiles | AnimationFile:
         if len(conversions) != 1:
             raise X3DError(f"output {text!r} has {len(conversions)} %d conversions; a frame "
                            "pattern needs exactly one, e.g. frames/frame_%04d.png")
-        if suffix != ".png":
-            raise X3DError(f"frame files are PNG: the pattern {text!r} must end in .png")
+        if suffix not in FORMATS:
+            raise X3DError(f"output {text!r}: frame files need an image suffix, one of "
+                           f"{', '.join(sorted(FORMATS))} (e.g. frames/frame_%04d.png)")
         try:
             text % 0
         except (TypeError, ValueError):
@@ -158,11 +172,38 @@ def parse_output(target) -> FrameFiles | AnimationFile:
     if suffix in CONTAINERS:
         fmt, alpha_ok = CONTAINERS[suffix]
         return AnimationFile(Path(text), fmt, alpha_ok)
-    if suffix == ".png":
+    if suffix in FORMATS:
         raise X3DError(f"output {text!r}: frames need a numbered pattern such as "
-                       "frames/frame_%04d.png (or use .apng for one animated file)")
+                       f"frames/frame_%04d{suffix} (or use .apng, .gif, .webp or .mp4 for "
+                       "one animated file)")
     raise X3DError(f"output {text!r}: use a frame pattern (frame_%04d.png) or a file "
                    "ending in .gif, .apng, .webp or .mp4")
+
+
+def check_output(output: FrameFiles | AnimationFile, bit_depth: int | None = None,
+                 quality: int | None = None, alpha: bool = False) -> OutputSpec | None:
+    """The :class:`~x3dtrace.output.image.OutputSpec` of ``output``'s frame files (None
+    for an animation file); an X3DError, before any work, for a bit depth, quality or
+    alpha the format does not take, or a missing optional package."""
+    if isinstance(output, FrameFiles):
+        return output_spec(output.pattern, bit_depth, quality, alpha)
+    name = output.path
+    if bit_depth not in (None, 8):
+        raise X3DError(f"cannot write {name}: animation files hold 8 bits per channel; "
+                       f"a bit depth of {bit_depth} needs frame files (frame_%04d.png, "
+                       ".tif or .exr)")
+    if quality is not None:
+        suffix = output.path.suffix.lower()
+        if not (suffix in ANIMATIONS and ANIMATIONS[suffix].quality):
+            raise X3DError(f"cannot write {name}: a quality applies to .webp animations "
+                           "and to .jpg or .webp frame files")
+        output_spec(output.path, None, quality)      # the range check
+    if alpha and not output.alpha_ok:
+        raise X3DError(f"{output.path.suffix} has no alpha channel: use .apng, .webp "
+                       "or frame files with --alpha")
+    if output.format == "mp4":
+        _load_imageio_ffmpeg()
+    return None
 
 
 def _load_imageio_ffmpeg():
@@ -180,12 +221,13 @@ def frame_durations_ms(count: int, fps: float, unit_ms: int = 1) -> list[int]:
     return [max(1, b - a) * unit_ms for a, b in zip(starts[:-1], starts[1:])]
 
 
-def _write_animation(output: AnimationFile, frames: list, fps: float) -> None:
+def _write_animation(output: AnimationFile, frames: list, fps: float,
+                     quality: int | None = None) -> None:
     """Write (h, w, 3|4) uint8 ``frames`` as ``output``'s container, frame k from k/fps."""
     suffix = next(s for s, a in ANIMATIONS.items() if a.format == output.format)
     unit_ms = ANIMATIONS[suffix].unit_ms
     write_animation(output.path, frames, frame_durations_ms(len(frames), fps, unit_ms),
-                    suffix)
+                    suffix, quality)
 
 
 def _encode_mp4(frames, fps: float, size: tuple[int, int], tmp: str) -> None:
@@ -216,6 +258,8 @@ class SequenceJob:
         ``threads`` the sequence chooses: every CPU while one process renders, and
         ``max(1, cpus // jobs)`` in each of the ``jobs`` processes once workers run
         (:func:`share_threads`); the pixels do not depend on it.
+    bit_depth, quality : of frame files, as :func:`x3dtrace.save` takes them (None: the
+        format's default); ``quality`` also makes a .webp animation lossy.
     """
 
     scene: Path
@@ -225,6 +269,8 @@ class SequenceJob:
     options: dict = dataclasses.field(default_factory=dict)
     alpha: bool = False
     allow_outside: tuple = ()
+    bit_depth: int | None = None
+    quality: int | None = None
 
 
 def share_threads(jobs: int, cpus: int | None = None) -> int:
@@ -238,9 +284,11 @@ def share_threads(jobs: int, cpus: int | None = None) -> int:
 
 
 class _FrameRenderer:
-    """A loaded scene that renders frames of one job (in a worker, or in-process)."""
+    """A loaded scene that renders frames of one job (in a worker, or in-process).
 
-    def __init__(self, job: SequenceJob, scene=None):
+    output : (OutputSpec, metadata without the time) of the frame files it writes."""
+
+    def __init__(self, job: SequenceJob, scene=None, output: tuple | None = None):
         from x3dtrace.scene import load
 
         if scene is None:
@@ -249,6 +297,7 @@ class _FrameRenderer:
                 scene = load(job.scene, allow_outside=job.allow_outside)
         self.scene = scene
         self.job = job
+        self.output = output or (OutputSpec(), None)
 
     def render(self, k: int, t: float, path: str | None, threads: int | None = None
                ) -> RenderedFrame:
@@ -267,7 +316,9 @@ class _FrameRenderer:
         messages = [(w.category, str(w.message)) for w in caught]
         alpha = result.alpha if job.alpha else None
         if path is not None:
-            save_png(result.color, path, alpha=alpha)
+            spec, meta = self.output
+            write_still(path, result.color, spec, alpha,
+                        None if meta is None else {**meta, "time": float(t)})
             image = None
         else:
             image = to_8bit_image(result.color, alpha)
@@ -355,7 +406,7 @@ def _claim(counter, count: int) -> int | None:
 
 
 def _worker_main(job: SequenceJob, items: list, counter, conn, parent: int,
-                 threads: int) -> None:
+                 threads: int, output: tuple | None = None) -> None:
     """A worker process: load the scene once, then render frames claimed from ``counter``
     until none is left, sending each back on ``conn`` ("ready", "frame", "error", "done")."""
     global _BUSY
@@ -365,7 +416,7 @@ def _worker_main(job: SequenceJob, items: list, counter, conn, parent: int,
         os._exit(1)                       # the parent died while this worker was starting
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     try:
-        renderer = _FrameRenderer(job)
+        renderer = _FrameRenderer(job, output=output)
         conn.send(("ready", None))
         while (i := _claim(counter, len(items))) is not None:
             _BUSY = True
@@ -411,7 +462,8 @@ class _Workers:
     about k order.  A thread of this process receives what the workers send (so a worker
     never waits for this process to finish a frame) into :attr:`events`."""
 
-    def __init__(self, job: SequenceJob, items: list, start: int, count: int, threads: int):
+    def __init__(self, job: SequenceJob, items: list, start: int, count: int, threads: int,
+                 output: tuple | None = None):
         ctx = _pool_context()
         self.count = len(items)
         self.counter = ctx.Value("q", start)
@@ -423,7 +475,7 @@ class _Workers:
                 receive, send = ctx.Pipe(duplex=False)
                 process = ctx.Process(target=_worker_main, name=f"x3dtrace-worker-{w}",
                                       args=(job, items, self.counter, send, os.getpid(),
-                                            threads), daemon=True)
+                                            threads, output), daemon=True)
                 self.conns.append(receive)
                 process.start()
                 send.close()
@@ -490,7 +542,7 @@ def _parallel(renderer: _FrameRenderer, job: SequenceJob, items: list, start: in
     """Render items[start:] in this process and ``count`` workers; yield frames as they
     come.  This process renders on every CPU until a worker is ready, then on its share."""
     full, share = share_threads(1), share_threads(jobs)
-    workers = _Workers(job, items, start, count, share)
+    workers = _Workers(job, items, start, count, share, renderer.output)
     stats["workers"] = count
     done, ready, ended = start, set(), set()
 
@@ -569,14 +621,16 @@ class SequenceReport:
         return {k: v / n for k, v in self.timings.items()}
 
 
-def _is_complete(path: Path, size: tuple[int, int], mode: str) -> bool:
-    """An existing frame file of the right size and mode (written atomically, so whole)."""
-    from PIL import Image
+def _is_current(path: Path, expected: dict) -> bool:
+    """An existing frame file (written atomically, so whole) whose metadata says it is the
+    frame ``expected`` describes (:func:`x3dtrace.output.metadata.matches`)."""
+    from x3dtrace.output.metadata import matches
 
+    if not path.is_file():
+        return False
     try:
-        with Image.open(path) as im:
-            return im.size == size and im.mode == mode and im.format == "PNG"
-    except (OSError, ValueError):
+        return matches(read_metadata(path), expected)
+    except X3DError:
         return False
 
 
@@ -652,7 +706,7 @@ def _emit(messages: list, seen: set) -> None:
 
 def _results(job: SequenceJob, items: list, jobs: int, scene, scheduler=None,
              shared_path: bool = False, start_s: float | None = None, note=None,
-             stats: dict | None = None):
+             stats: dict | None = None, output: tuple | None = None):
     """Yield rendered frames as they complete (serial: in order).
 
     jobs > 1: this process renders the first frame, and the second, on every CPU; after
@@ -665,9 +719,10 @@ def _results(job: SequenceJob, items: list, jobs: int, scene, scheduler=None,
     if scheduler is not None and items:
         from x3dtrace.output.cluster import frame_results
 
-        yield from frame_results(job, items, scene, scheduler, shared_path=shared_path)
+        yield from frame_results(job, items, scene, scheduler, shared_path=shared_path,
+                                 output=output)
         return
-    renderer = _FrameRenderer(job, scene)
+    renderer = _FrameRenderer(job, scene, output)
     full = share_threads(1)
     i = 0
     if jobs > 1 and items:
@@ -722,7 +777,8 @@ def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile,
         it on stderr).
     scene : the loaded ``job.scene`` if the caller has it (else it is loaded here, so
         load errors and warnings come once, before any frame).
-    resume : skip frame files that exist complete (FrameFiles only).
+    resume : keep frame files that exist with metadata matching this run (FrameFiles
+        only; :data:`x3dtrace.output.metadata.RESUME_KEYS`), render the others.
     progress : show a progress bar with ETA on stderr.
     scheduler : render on a dask.distributed cluster instead (:mod:`x3dtrace.output.cluster`,
         the ``cluster`` extra): ``"tcp://HOST:PORT"``, ``"local:N"`` or a
@@ -731,6 +787,7 @@ def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile,
         (a shared file system) instead of receiving them with the tasks.
     Raises X3DError for bad options or a scene error in any frame.
     """
+    from x3dtrace.output.metadata import render_metadata
     from x3dtrace.scene import load
 
     if scheduler is not None and jobs > 1:
@@ -742,6 +799,10 @@ def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile,
         from x3dtrace.output.cluster import check_scheduler
 
         check_scheduler(scheduler)      # a bad address or no dask: fail before rendering
+    if isinstance(output, AnimationFile) and resume:
+        raise X3DError(f"--resume needs frame files (a %d pattern): {output.path} is "
+                       "written whole at the end")
+    spec = check_output(output, job.bit_depth, job.quality, job.alpha)  # before rendering
     times = [float(t) for t in times]
     if scene is None:                   # here, so errors and warnings come once, up front
         scene = load(job.scene, allow_outside=job.allow_outside)
@@ -749,20 +810,15 @@ def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile,
                               allow_outside=tuple(str(Path(d).resolve())
                                                   for d in job.allow_outside))
     size = (job.width, job.height)
-    mode = "RGBA" if job.alpha else "RGB"
-    if isinstance(output, AnimationFile):
-        if resume:
-            raise X3DError(f"--resume needs frame files (a %d pattern): {output.path} is "
-                           "written whole at the end")
-        if job.alpha and not output.alpha_ok:
-            raise X3DError(f"{output.path.suffix} has no alpha channel: use .apng, .webp "
-                           "or PNG frames with --alpha")
-        if output.format == "mp4":
-            _load_imageio_ffmpeg()                          # fail before rendering
+    files = None
+    if spec is not None:
+        files = (spec, render_metadata(scene, job.width, job.height, spp=job.spp, time=None,
+                                       options=job.options, spec=spec, alpha=job.alpha))
     todo = list(range(len(times)))
     if isinstance(output, FrameFiles):
         if resume:
-            todo = [k for k in todo if not _is_complete(output.path(k), size, mode)]
+            todo = [k for k in todo
+                    if not _is_current(output.path(k), {**files[1], "time": times[k]})]
             _remove_stale_parts(output, len(times))
         for folder in {output.path(k).parent for k in todo}:
             folder.mkdir(parents=True, exist_ok=True)
@@ -789,7 +845,7 @@ def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile,
     stats = {"workers": 0, "worker_frames": 0}
     say = None if note is None else (lambda line: bar.write(line, note))
     results = _results(job, items, jobs, scene, scheduler, shared_path, worker_start, say,
-                       stats)
+                       stats, files)
     try:
         stream = collect(results)
         if isinstance(output, FrameFiles):
@@ -798,7 +854,7 @@ def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile,
         elif output.format == "mp4":
             atomic_write(output.path, lambda tmp: _encode_mp4(_in_order(stream), fps, size, tmp))
         else:
-            _write_animation(output, list(_in_order(stream)), fps)
+            _write_animation(output, list(_in_order(stream)), fps, job.quality)
     except BaseException:
         results.close()                 # stops the workers (they remove their own
         if isinstance(output, FrameFiles):      # temporaries; a terminated one may not)

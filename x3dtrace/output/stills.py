@@ -17,7 +17,10 @@ renders: ``output`` is one file name for one scene, or a pattern with ``{stem}``
 scene is written as its own file name with ``.png`` in the current folder.  Two
 scenes that would write the same file (``a/cube.x3d`` and ``b/cube.x3d`` with
 ``{stem}``) are an error before any render, never a silent overwrite: put
-``{index}`` in the pattern to tell them apart.
+``{index}`` in the pattern to tell them apart.  Each name's suffix says its format
+(.png, .jpg, .webp, .tif, .exr: :data:`x3dtrace.output.image.FORMATS`), checked with
+the bit depth, quality and alpha before any render too; every file carries the
+metadata of its render (:mod:`x3dtrace.output.metadata`).
 """
 
 from __future__ import annotations
@@ -145,33 +148,41 @@ def each_scene(scenes: Iterable, outputs: Sequence[Path],
 
 def render_many(scenes: Iterable, output=None, width: int = 640, height: int = 480, *,
                 spp: int = 1, time: float = 0.0, alpha: bool = False, allow_outside=(),
+                bit_depth: int | None = None, quality: int | None = None,
                 on_result: Callable[[StillResult], None] | None = None,
                 **options) -> list[StillResult]:
-    """Load, render and save each scene as a PNG: one :class:`StillResult` per scene, in
-    order (failures included: see the module docstring).
+    """Load, render and save each scene in the format of its output's suffix: one
+    :class:`StillResult` per scene, in order (failures included: see the module
+    docstring).
 
     scenes : X3D files; output : None, one file (one scene) or a pattern with
     ``{stem}``/``{name}``/``{index}`` (:func:`output_paths`); width, height, spp, time :
     as :meth:`x3dtrace.Scene.render`; alpha : write RGBA, transparent where no surface
-    is hit; allow_outside : as :func:`x3dtrace.load`; options : RenderOptions keywords
-    (viewpoint, threads, shadows, …).
+    is hit; bit_depth, quality : as :func:`x3dtrace.save`; allow_outside : as
+    :func:`x3dtrace.load`; options : RenderOptions keywords (viewpoint, threads,
+    shadows, …).
 
     Raises X3DError, before anything renders, for bad output names
-    (:func:`output_paths`), a bad size or spp, or a bad option.
+    (:func:`output_paths`) or formats (:func:`x3dtrace.output.image.output_spec`), a bad
+    size or spp, or a bad option.
     """
-    from x3dtrace.output.image import save_png
+    from x3dtrace.output.image import output_spec, write_still
+    from x3dtrace.output.metadata import render_metadata
     from x3dtrace.render import RenderOptions, check_size
     from x3dtrace.scene import load
 
     scenes = [Path(s) for s in scenes]
     outputs = output_paths(scenes, output)
+    specs = {out: output_spec(out, bit_depth, quality, alpha) for out in outputs}
     check_size(width, height, spp)
     RenderOptions(spp=spp, **options)                  # bad choices fail once, here
 
     def work(scene: Path, out: Path) -> StillResult:
-        result = load(scene, allow_outside=allow_outside).render_result(
-            width, height, spp=spp, time=time, **options)
-        save_png(result.color, out, alpha=result.alpha if alpha else None)
+        loaded = load(scene, allow_outside=allow_outside)
+        meta = render_metadata(loaded, width, height, spp=spp, time=time, options=options,
+                               spec=specs[out], alpha=alpha)   # as a sequence: before
+        result = loaded.render_result(width, height, spp=spp, time=time, **options)
+        write_still(out, result.color, specs[out], result.alpha if alpha else None, meta)
         return StillResult(scene, out, None, (out,), int(result.frame.mesh.n_triangles),
                            float(result.timings["total"]))
 

@@ -140,11 +140,19 @@ def test_one_output_for_several_scenes_is_refused(run, scenes):
     assert line.startswith("error: -o out.png names one file for 2 scenes")
 
 
-def test_one_scene_takes_any_output_name_as_today(run, scenes):
-    rc, out, _ = run("render", "good.x3d", "-o", "picture.image", *SIZE)
-    assert rc == 0 and out.startswith("picture.image: 16x12")
-    with Image.open(scenes / "picture.image") as im:
-        assert im.format == "PNG"
+@pytest.mark.parametrize("name, message", [
+    ("picture.image", ".image is not an image format x3dtrace writes (use one of .exr, "),
+    ("picture", "no file suffix to say the image format"),
+])
+def test_an_output_name_without_a_format_is_one_line_before_rendering(run, scenes, name,
+                                                                       message):
+    before = sorted(p.name for p in scenes.rglob("*"))
+    rc, out, err = run("render", "good.x3d", "-o", name, *SIZE)
+    assert rc == 2 and out == ""
+    (line,) = err.splitlines()
+    assert line == f"error: cannot write {name}: {message}" or \
+        line.startswith(f"error: cannot write {name}: {message}"), line
+    assert sorted(p.name for p in scenes.rglob("*")) == before       # nothing written
 
 
 @pytest.mark.parametrize("pattern, message", [

@@ -3,7 +3,7 @@
 What is pinned: a PNG's magic number, its mode (RGB or RGBA, 8 bits), pixel values
 coming back exactly, the same bytes from every writer (stills, sequence frame files,
 passes, heat maps, the cluster's frame task), and the animated containers' frames and
-durations.
+durations.  The other formats, metadata and GIF palettes: test_formats.py.
 """
 
 import io
@@ -22,6 +22,7 @@ from x3dtrace.output.image import (
     ENCODERS,
     encode,
     encode_animation,
+    read_metadata,
     save_png,
     to_8bit,
     to_8bit_image,
@@ -77,14 +78,22 @@ def test_save_png_is_write_image_of_to_8bit_image(tmp_path):
     color = rng.normal(0.5, 0.6, (9, 13, 3)).astype(np.float32)   # out of range on purpose
     alpha = rng.random((9, 13))
     for a in (None, alpha):
-        save_png(color, tmp_path / "still.jpg", alpha=a)           # PNG whatever the suffix
-        data = (tmp_path / "still.jpg").read_bytes()
+        save_png(color, tmp_path / "still.bin", alpha=a)           # PNG whatever the suffix
+        data = (tmp_path / "still.bin").read_bytes()
         assert data == encode(to_8bit_image(color, a), ".png")
         _, mode, pixels = decoded(data)
         assert mode == ("RGB" if a is None else "RGBA")
         assert_array_equal(pixels[..., :3], to_8bit(color))
         if a is not None:
             assert_array_equal(pixels[..., 3], to_8bit(alpha))
+
+
+@pytest.mark.parametrize("name", ["still.jpg", "still.EXR", "still.tif", "still.webp"])
+def test_save_png_refuses_a_name_of_another_format(tmp_path, name):
+    with pytest.raises(X3DError, match=rf"cannot write .*{name}: save_png writes PNG.*"
+                                       r"x3dtrace\.save"):
+        save_png(np.zeros((2, 2, 3)), tmp_path / name)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_to_8bit_image_shapes():
@@ -103,8 +112,10 @@ def test_unknown_format_and_wrong_arrays_are_refused(tmp_path):
     for bad in (noise().astype(np.float32), noise()[..., 0], noise(c=2)):
         with pytest.raises(ValueError, match=r"\(h, w, 3\) or \(h, w, 4\) uint8"):
             encode(bad, ".png")
-    with pytest.raises(ValueError):
-        write_image(tmp_path / "x.png", noise().astype(np.uint16))
+    with pytest.raises(ValueError, match=r"JPEG is an .* uint8 array"):
+        write_image(tmp_path / "x.jpg", noise().astype(np.uint16))     # 16 bits: PNG, TIFF
+    with pytest.raises(ValueError, match=r"OpenEXR is an .* float32 or float16 array"):
+        write_image(tmp_path / "x.exr", noise())
     assert list(tmp_path.iterdir()) == []                           # no file, no temporary
 
 
@@ -129,7 +140,9 @@ def test_writers_produce_the_encoder_bytes(tmp_path):
                                alpha=True)
     sequence.render_sequence(job, [0.0], sequence.parse_output(str(tmp_path / "f_%d.png")),
                              scene=scene)
-    assert (tmp_path / "f_0.png").read_bytes() == encode(rgba, ".png")
+    meta = read_metadata(tmp_path / "f_0.png")                  # frames carry metadata
+    assert meta["time"] == 0.0 and meta["size"] == [16, 12] and meta["alpha"] is True
+    assert (tmp_path / "f_0.png").read_bytes() == encode(rgba, ".png", metadata=meta)
 
     depth = np.linspace(1.0, 2.0, 12 * 16).reshape(12, 16)
     depth[0, 0] = np.inf

@@ -103,7 +103,9 @@ def test_frame_pattern_names_frames_from_zero():
 @pytest.mark.parametrize("text, message", [
     ("frame.png", r"numbered pattern such as frames/frame_%04d\.png"),
     ("f_%04d_%04d.png", r"has 2 %d conversions"),
-    ("f_%04d.jpg", r"must end in \.png"),
+    ("f_%04d.bmp", r"frame files need an image suffix, one of \.exr, .*\.webp"),
+    ("f_%04d", r"frame files need an image suffix"),
+    ("frame.tif", r"numbered pattern such as frames/frame_%04d\.tif"),
     ("movie.avi", r"\.gif, \.apng, \.webp or \.mp4"),
     ("f_%s_%d.png", r"not a valid frame pattern"),
 ])
@@ -117,9 +119,8 @@ def test_frames_are_the_stills_at_their_times(tmp_path):
     times = frame_times(0.5, 2, 4)
     report = render_sequence(job(), times, FrameFiles(str(tmp_path / "f_%02d.png")), fps=2)
     assert (report.frames, report.rendered, report.skipped) == (4, 4, 0)
-    scene = x3dtrace.load(SPLINE)
-    for k, t in enumerate(times):
-        x3dtrace.save_png(scene.render(W, H, spp=1, time=t, threads=1), tmp_path / "still.png")
+    for k, t in enumerate(times):       # the file render --time writes, metadata included
+        x3dtrace.render_many([SPLINE], tmp_path / "still.png", W, H, spp=1, time=t, threads=1)
         assert (tmp_path / f"f_{k:02d}.png").read_bytes() == (tmp_path / "still.png").read_bytes()
     assert len({(tmp_path / f"f_{k:02d}.png").read_bytes() for k in range(4)}) == 4
 
