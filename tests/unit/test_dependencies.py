@@ -67,7 +67,8 @@ def installed_modules() -> dict[str, set[str]]:
 def import_names(distribution: str) -> set[str]:
     """The top-level modules a distribution provides (installed metadata, else the table)."""
     provided = installed_modules().get(distribution, set())
-    return provided or KNOWN_IMPORTS.get(distribution, {distribution.replace("-", "_")})
+    # both: installed metadata can miss a compiled module (OpenEXR's wheel maps to Imath only)
+    return provided | KNOWN_IMPORTS.get(distribution, {distribution.replace("-", "_")})
 
 
 def extra_distributions(distribution: str, extras: set[str]) -> set[str]:
