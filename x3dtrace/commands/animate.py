@@ -20,7 +20,12 @@ from __future__ import annotations
 
 import sys
 
-from x3dtrace.commands.options import add_scene_options, positive_int, render_kwargs
+from x3dtrace.commands.options import (
+    add_scene_options,
+    positive_int,
+    render_kwargs,
+    report_output,
+)
 from x3dtrace.commands.render import add_format_options
 from x3dtrace.model.errors import X3DError
 
@@ -83,6 +88,7 @@ def run(args) -> int:
         duration = args.duration if args.duration is not None else default_duration(scene)
         count = frame_count(duration, args.fps)
     times = frame_times(args.start, args.fps, count)
+    _check_not_an_input(output, len(times), scene.files())
     options = render_kwargs(args)
     if args.threads is None:
         if args.scheduler is None:                     # the sequence shares out the CPUs
@@ -98,17 +104,32 @@ def run(args) -> int:
                              shared_path=args.shared_path,
                              progress=not args.quiet and sys.stderr.isatty(),
                              note=None if args.quiet else _note)
-    if not args.quiet:
-        rate = f", {report.rendered / report.wall:.2f} frames/s" if report.wall > 0 and \
-            report.rendered else ""
-        skipped = f" ({report.skipped} already there)" if report.skipped else ""
-        print(f"{args.output}: {report.frames} frames{skipped}, {width}x{height}, spp "
-              f"{args.spp}, t = {times[0]:g} … {times[-1]:g} s at {args.fps:g} fps, "
-              f"{report.wall:.2f} s{rate}")
+    rate = f", {report.rendered / report.wall:.2f} frames/s" if report.wall > 0 and \
+        report.rendered else ""
+    skipped = f" ({report.skipped} already there)" if report.skipped else ""
+    report_output(args, f"{args.output}: {report.frames} frames{skipped}, {width}x{height}, "
+                        f"spp {args.spp}, t = {times[0]:g} … {times[-1]:g} s at "
+                        f"{args.fps:g} fps, {report.wall:.2f} s{rate}",
+                  args.output, scene=args.scene, time=[times[0], times[-1]], size=args.size,
+                  spp=args.spp, seconds=report.wall, frames=report.frames,
+                  skipped=report.skipped, fps=args.fps)
+    if not args.quiet and not args.json:
         if args.timings and report.rendered:
             split = ", ".join(f"{k} {v * 1000:.1f}" for k, v in report.per_frame().items())
             print(f"ms per frame: {split}")
     return 0
+
+
+def _check_not_an_input(output, count: int, inputs) -> None:
+    """No frame file (or the animation file) may be the scene or a file it reads."""
+    from x3dtrace.output.image import check_output_path
+    from x3dtrace.output.sequence import AnimationFile
+
+    inputs = tuple(inputs)
+    paths = [output.path] if isinstance(output, AnimationFile) else \
+        {output.path(k) for k in range(count)}
+    for path in paths:
+        check_output_path(path, inputs)
 
 
 def _note(line: str) -> None:

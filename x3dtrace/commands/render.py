@@ -19,15 +19,18 @@ from __future__ import annotations
 
 import sys
 
-from x3dtrace.commands.options import add_scene_options, render_kwargs
+from x3dtrace.commands.options import add_scene_options, render_kwargs, report_output
 
 #: The exit status when a scene failed (the CLI's usual one for bad input).
 EXIT_FAILED = 2
 
 
-def _report(result, line: str) -> None:
+def _report(args, result, line: str, **record) -> None:
+    """One line per scene: ``line`` (or its JSON record with --json, nothing with -q), or
+    the scene's error on stderr."""
     if result.ok:
-        print(line)
+        report_output(args, line, result.output, scene=result.scene, time=args.time,
+                      size=args.size, **record)
     else:
         print(f"error: {result.error}", file=sys.stderr)
 
@@ -40,9 +43,10 @@ def run(args) -> int:
     width, height = args.size
 
     def report(result) -> None:
-        _report(result, f"{result.output}: {width}x{height}, spp {args.spp}, t = "
-                        f"{args.time:g} s, {result.triangles} triangles, "
-                        f"{result.seconds:.2f} s")
+        _report(args, result, f"{result.output}: {width}x{height}, spp {args.spp}, t = "
+                              f"{args.time:g} s, {result.triangles} triangles, "
+                              f"{result.seconds:.2f} s",
+                spp=args.spp, seconds=result.seconds, triangles=result.triangles)
 
     results = render_many(args.scenes, args.output, width, height, spp=args.spp,
                           time=args.time, alpha=args.alpha, allow_outside=args.allow_outside,
@@ -91,7 +95,10 @@ def _run_passes(args) -> int:
         return StillResult(scene, out, None, tuple(files))
 
     def report(result) -> None:
-        _report(result, "\n".join(str(p) for p in result.files))
+        _report(args, result, "\n".join(str(p) for p in result.files),
+                spp=args.spp if args.pass_kind == "color" else 1, files=[str(p) for p in
+                                                                        result.files],
+                **{"pass": args.pass_kind})
 
     results = each_scene(args.scenes, outputs, work, report)
     return 0 if all(r.ok for r in results) else EXIT_FAILED

@@ -166,7 +166,7 @@ def render_many(scenes: Iterable, output=None, width: int = 640, height: int = 4
     (:func:`output_paths`) or formats (:func:`x3dtrace.output.image.output_spec`), a bad
     size or spp, or a bad option.
     """
-    from x3dtrace.output.image import output_spec, write_still
+    from x3dtrace.output.image import check_output_path, output_spec, write_still
     from x3dtrace.output.metadata import render_metadata
     from x3dtrace.render import RenderOptions, check_size
     from x3dtrace.scene import load
@@ -179,6 +179,7 @@ def render_many(scenes: Iterable, output=None, width: int = 640, height: int = 4
 
     def work(scene: Path, out: Path) -> StillResult:
         loaded = load(scene, allow_outside=allow_outside)
+        check_output_path(out, loaded.files())          # never over a file the scene reads
         meta = render_metadata(loaded, width, height, spp=spp, time=time, options=options,
                                spec=specs[out], alpha=alpha)   # as a sequence: before
         result = loaded.render_result(width, height, spp=spp, time=time, **options)
