@@ -80,7 +80,7 @@ def run(args) -> int:
     if args.resume and isinstance(output, AnimationFile):
         raise X3DError(f"--resume needs frame files (a %d pattern): {args.output} is "
                        "written whole at the end")
-    check_output(output, args.bit_depth, args.quality, args.alpha)
+    check_output(output, args.bit_depth, args.quality, args.alpha, args.fps)
     scene = load_scene(args)                           # errors and warnings, once, here
     if args.frames is not None:
         count = args.frames

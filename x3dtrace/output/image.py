@@ -656,23 +656,26 @@ def read_metadata(path) -> dict:
 @dataclasses.dataclass(frozen=True)
 class Animation:
     """An animated container: its pillow format, whether frames keep alpha, the time
-    unit its frame durations are stored in (ms), pillow options it is saved with and
-    whether it takes a quality (lossy WebP then)."""
+    unit its frame durations are stored in (ms), pillow options it is saved with,
+    whether it takes a quality (lossy WebP then) and the longest frame it can store
+    (ms: GIF's delay is 16 bits of 1/100 s, APNG's 16 bits over 1000, WebP's 24 bits)."""
 
     format: str
     alpha: bool
     unit_ms: int = 1
     options: tuple = ()
     quality: bool = False
+    max_frame_ms: int = 65535
 
 
 #: Animated formats: file suffix → container (GIF counts centiseconds and shares one
 #: dithered palette, :mod:`x3dtrace.output.palette`; WebP is lossless unless given a
 #: quality).
 ANIMATIONS: dict[str, Animation] = {
-    ".gif": Animation("GIF", False, unit_ms=10),
-    ".apng": Animation("PNG", True),
-    ".webp": Animation("WEBP", True, options=(("lossless", True),), quality=True),
+    ".gif": Animation("GIF", False, unit_ms=10, max_frame_ms=655350),
+    ".apng": Animation("PNG", True, max_frame_ms=65535),
+    ".webp": Animation("WEBP", True, options=(("lossless", True),), quality=True,
+                       max_frame_ms=16777215),
 }
 
 

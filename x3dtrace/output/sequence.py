@@ -120,6 +120,10 @@ def frame_times(start: float, fps: float, count: int) -> list[float]:
     start, fps = float(start), float(fps)
     if not math.isfinite(start):
         raise X3DError(f"start must be a finite time, not {start:g}")
+    if not (math.isfinite(fps) and fps > 0):
+        raise X3DError(f"fps must be a finite number > 0, not {fps:g}")
+    if int(count) > MAX_FRAMES:                # --frames is held to the limit --duration is
+        raise X3DError(f"{int(count)} frames is more than the limit of {MAX_FRAMES}")
     return [start + k / fps for k in range(int(count))]
 
 
@@ -181,13 +185,21 @@ def parse_output(target) -> FrameFiles | AnimationFile:
 
 
 def check_output(output: FrameFiles | AnimationFile, bit_depth: int | None = None,
-                 quality: int | None = None, alpha: bool = False) -> OutputSpec | None:
+                 quality: int | None = None, alpha: bool = False,
+                 fps: float | None = None) -> OutputSpec | None:
     """The :class:`~x3dtrace.output.image.OutputSpec` of ``output``'s frame files (None
-    for an animation file); an X3DError, before any work, for a bit depth, quality or
-    alpha the format does not take, or a missing optional package."""
+    for an animation file); an X3DError, before any work, for a bit depth, quality,
+    alpha or frame duration (1/fps) the format does not take, or a missing optional
+    package."""
     if isinstance(output, FrameFiles):
         return output_spec(output.pattern, bit_depth, quality, alpha)
     name = output.path
+    container = ANIMATIONS.get(output.path.suffix.lower())
+    if fps is not None and container is not None and fps > 0 and \
+            1000.0 / fps > container.max_frame_ms:
+        raise X3DError(f"cannot write {name}: at {fps:g} fps a frame lasts {1 / fps:g} s, "
+                       f"longer than the {container.max_frame_ms / 1000:g} s a "
+                       f"{output.path.suffix} frame can; use frame files or a higher --fps")
     if bit_depth not in (None, 8):
         raise X3DError(f"cannot write {name}: animation files hold 8 bits per channel; "
                        f"a bit depth of {bit_depth} needs frame files (frame_%04d.png, "
@@ -802,7 +814,7 @@ def render_sequence(job: SequenceJob, times, output: FrameFiles | AnimationFile,
     if isinstance(output, AnimationFile) and resume:
         raise X3DError(f"--resume needs frame files (a %d pattern): {output.path} is "
                        "written whole at the end")
-    spec = check_output(output, job.bit_depth, job.quality, job.alpha)  # before rendering
+    spec = check_output(output, job.bit_depth, job.quality, job.alpha, fps)  # before work
     times = [float(t) for t in times]
     if scene is None:                   # here, so errors and warnings come once, up front
         scene = load(job.scene, allow_outside=job.allow_outside)
