@@ -29,12 +29,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import numbers
 import os
+import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from x3dtrace.model.errors import X3DError
+from x3dtrace.model.memory import DEFAULT_MAX_MEMORY_BYTES
 
 if TYPE_CHECKING:
     from x3dtrace.frame.types import FlattenOptions
@@ -43,6 +46,17 @@ if TYPE_CHECKING:
 DEFAULT_TOLERANCE_PX = 0.1
 #: :data:`x3dtrace.textures.texture.FILTERS`.
 TEXTURE_FILTERS = ("trilinear", "xite")
+#: The range of ``tessellation``: :data:`x3dtrace.geometry.tessellate.MIN_SEGMENTS` // 2 to
+#: :data:`~x3dtrace.geometry.tessellate.MAX_SEGMENTS` (held equal by
+#: tests/unit/commands/test_edge_values.py).
+MIN_TESSELLATION, MAX_TESSELLATION = 4, 512
+
+#: Limits that keep a render's time and memory bounded (docs/limits.md): pixels of an
+#: image, samples per pixel (:func:`check_size`, which every render and every command
+#: calls first), worker threads (:class:`RenderOptions`).
+MAX_PIXELS = 16384 * 16384
+MAX_SPP = 1024
+MAX_THREADS = 1024
 
 
 # -- how many threads: the CPUs this process may use -------------------------------------------
@@ -94,34 +108,95 @@ def available_cpus() -> int:
 
 
 # -- parsers of option values (argparse ``type``s) ----------------------------------------------
-def positive_int(text: str) -> int:
+def _shown(text: str, limit: int = 40) -> str:
+    """``text`` for an error message, cut to ``limit`` characters (a 5,000-digit number
+    must not make a 5,000-character line)."""
+    if len(text) <= limit:
+        return repr(text)
+    return repr(text[:limit]) + f"… ({len(text)} characters)"
+
+
+def _whole(text: str) -> int:
+    """``int(text)``, or the ArgumentTypeError of a value that is not a whole number (or
+    has more digits than any limit could take)."""
+    stripped = text.strip()
+    if len(stripped.lstrip("+-")) > 30:
+        raise argparse.ArgumentTypeError(f"{_shown(text)} is too large a number")
     try:
-        value = int(text)
+        return int(stripped)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        raise argparse.ArgumentTypeError(f"{_shown(text)} is not a whole number") from None
+
+
+def bounded_int(low: int, high: int | None = None, what: str = "") -> Callable[[str], int]:
+    """A parser of whole numbers from ``low`` to ``high`` (None: no upper bound)."""
+    def parse(text: str) -> int:
+        value = _whole(text)
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, not {value}")
+        if high is not None and value > high:
+            raise argparse.ArgumentTypeError(f"must be at most {high}{what}, not {value}")
+        return value
+    parse.__name__ = f"int_{low}_to_{high}"
+    return parse
+
+
+def positive_int(text: str) -> int:
+    """A whole number, at least 1."""
+    value = _whole(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
     return value
 
 
 def size(text: str) -> tuple[int, int]:
-    """``WIDTHxHEIGHT`` → (width, height)."""
+    """``WIDTHxHEIGHT`` → (width, height); the range is :func:`check_size`'s (one line at
+    the start of the command, before the scene is read)."""
     try:
         w, h = text.lower().split("x")
+        if len(w.strip()) > 30 or len(h.strip()) > 30:
+            raise ValueError
         return int(w), int(h)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"size must be WIDTHxHEIGHT, e.g. 640x480, not {text!r}") from None
+            f"size must be WIDTHxHEIGHT, e.g. 640x480, not {_shown(text)}") from None
+
+
+def check_size(width: int, height: int, spp: int) -> None:
+    """An X3DError unless the image has 1 to :data:`MAX_PIXELS` pixels and ``spp`` is 1 to
+    :data:`MAX_SPP` (every render checks it first; the commands before reading the scene)."""
+    if width < 1 or height < 1 or width * height > MAX_PIXELS:
+        raise X3DError(f"image size {width}x{height} is out of range (1 to {MAX_PIXELS} pixels)")
+    if not 1 <= spp <= MAX_SPP:
+        raise X3DError(f"spp {spp} is out of range (1 to {MAX_SPP})")
 
 
 def finite_float(text: str) -> float:
-    """A finite number (no nan or inf)."""
+    """A finite number (no nan or inf, nor one that overflows to inf: 1e999)."""
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        raise argparse.ArgumentTypeError(f"{_shown(text)} is not a number") from None
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number, not {text}")
+        raise argparse.ArgumentTypeError(f"must be a finite number, not {_shown(text)}")
+    return value
+
+
+#: Multipliers of :func:`byte_size`'s suffixes (powers of 1024, however spelt).
+_BYTE_UNITS = {"": 1, "k": 1 << 10, "m": 1 << 20, "g": 1 << 30, "t": 1 << 40}
+
+
+def byte_size(text: str) -> int:
+    """A number of bytes: ``4294967296``, or with a suffix K, M, G or T (KiB, MiB, GiB,
+    TiB: powers of 1024, also spelt KB, GiB …), e.g. ``512M``, ``1.5G``; at least 1."""
+    match = re.fullmatch(r"\s*([0-9]+(?:\.[0-9]*)?|\.[0-9]+)\s*([kmgt]?)(?:i?b)?\s*",
+                         text.lower()) if len(text) <= 40 else None
+    if match is None:
+        raise argparse.ArgumentTypeError(f"{_shown(text)} is not a size in bytes (e.g. "
+                                         "4294967296, 512M, 4G)")
+    value = int(float(match.group(1)) * _BYTE_UNITS[match.group(2)])
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1 byte, not {_shown(text)}")
     return value
 
 
@@ -303,8 +378,8 @@ class RenderOptions:
     ``spp`` is passed beside the others by :meth:`x3dtrace.Scene.render` and the commands.
     """
 
-    spp: int = option(1, "samples per pixel: 1 = one ray through each pixel centre, k² = a "
-                         "k×k grid (default %(default)s)", type=positive_int)
+    spp: int = option(1, f"samples per pixel, 1 to {MAX_SPP}: 1 = one ray through each pixel "
+                         "centre, k² = a k×k grid (default %(default)s)", type=positive_int)
     viewpoint: str | int | None = option(
         None, "the viewpoint to bind: its DEF name, its description, or its index from 0 in "
               "the list 'x3dtrace viewpoints SCENE' prints (default: the first)")
@@ -313,12 +388,14 @@ class RenderOptions:
               "viewpoint (a CameraOverride, or a dict of its fields)", nested=CameraOverride)
     tessellation: int | None = option(
         None, "fixed segments around Sphere/Cone/Cylinder (default: chosen from each one's "
-              "size on screen)", type=positive_int)
+              f"size on screen); {MIN_TESSELLATION} to {MAX_TESSELLATION}",
+        type=positive_int)
     tolerance_px: float = option(DEFAULT_TOLERANCE_PX, "silhouette error target, in pixels, "
                                  "of the adaptive tessellation", type=float, cli=False)
     threads: int = option(available_cpus(), "worker threads per image; the pixels do not "
                                             "depend on it (default: the CPUs this process "
-                                            "may use (%(default)s here))",
+                                            "may use (%(default)s here)); at most "
+                                            f"{MAX_THREADS}",
                           type=positive_int, pixels=False)
     tile_rays: int = option(1 << 16, "rays per tile (the unit of work of a thread)",
                             type=positive_int, cli=False, pixels=False)
@@ -343,6 +420,12 @@ class RenderOptions:
     shadows: str = option("x3d", "which lights cast ray-traced shadows: those with shadows "
                                  "TRUE (x3d, default), every light, or none",
                           choices=("x3d", "all", "none"))
+    max_memory_bytes: int = option(
+        DEFAULT_MAX_MEMORY_BYTES, "memory budget of one render, in bytes or with a suffix K, "
+        "M, G (powers of 1024): the image's buffers, its textures and its meshes are "
+        "counted before they are allocated, and a render that would need more is an error "
+        "naming what (default %(default)s: the smaller of 4 GiB and half this machine's "
+        "memory)", type=byte_size, flag="--max-memory", metavar="BYTES", pixels=False)
     resource_roots: tuple = option((), "folders texture files may be read from (set by "
                                        "Scene from the scene's folder and allow_outside)",
                                    cli=False)
@@ -356,6 +439,18 @@ class RenderOptions:
                                f"{type(self.camera).__name__}")
             if self.camera.empty:
                 object.__setattr__(self, "camera", None)       # one spelling of "none"
+        for name, low, high, unit in (("threads", 1, MAX_THREADS, ""),
+                                      ("tile_rays", 1, None, ""),
+                                      ("max_memory_bytes", 1, None, " of bytes"),
+                                      ("tessellation", MIN_TESSELLATION, MAX_TESSELLATION,
+                                       " of segments")):
+            value = getattr(self, name)
+            if value is None and name == "tessellation":
+                continue
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low \
+                    or (high is not None and value > high):
+                span = f"{low} to {high}" if high is not None else f"at least {low}"
+                raise X3DError(f"{name} must be a whole number{unit}, {span}, not {value!r}")
         for f in dataclasses.fields(self):
             allowed = f.metadata.get("choices")
             value = getattr(self, f.name)

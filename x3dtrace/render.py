@@ -10,6 +10,11 @@
 Tiles bound the memory (a tile's rays and hits, never the whole image's),
 and each worker casts *and* shades its tile, since Embree and large numpy
 operations release the GIL.
+
+Memory: a frame runs inside one memory budget (:mod:`x3dtrace.model.memory`, the
+``max_memory_bytes`` option): the image's planes and tiles (:func:`image_bytes`) are
+charged first, then each texture and mesh as flattening meets it, each before it is
+allocated, so a render that would not fit stops with an error naming what.
 """
 
 from __future__ import annotations
@@ -25,9 +30,10 @@ from x3dtrace.animation.values import FieldValues, evaluate
 from x3dtrace.frame.flatten import flatten
 from x3dtrace.frame.shapes import TessellationCache
 from x3dtrace.frame.types import FlattenOptions, FrameScene
+from x3dtrace.model import memory
 from x3dtrace.model.errors import X3DError, warn
 from x3dtrace.model.nodes import SceneGraph
-from x3dtrace.options import RenderOptions
+from x3dtrace.options import MAX_PIXELS, MAX_SPP, RenderOptions, check_size  # noqa: F401
 from x3dtrace.shading.background import background_color
 from x3dtrace.shading.integrator import (
     differentials,
@@ -41,9 +47,23 @@ from x3dtrace.trace.accel import MAX_REACH, Accelerator
 
 _FLOAT32_MAX = float(np.finfo(np.float32).max)
 
-#: Limits that keep a render's time and memory bounded (docs/limits.md).
-MAX_PIXELS = 16384 * 16384
-MAX_SPP = 1024
+# MAX_PIXELS and MAX_SPP, the limits that keep a render's time and memory bounded
+# (docs/limits.md), and check_size, which holds a render to them, are declared in
+# x3dtrace.options, where the commands check them before reading a scene; imported here
+# under their old names.
+
+#: Bytes per pixel of the planes :func:`render_frame` fills: colour (3 float32), alpha
+#: (float32) and the triangle seen (int32).
+PLANE_BYTES_PER_PIXEL = 20
+#: Bytes per pixel of the depth plane (float64) of a frame with line or point geometry.
+DEPTH_BYTES_PER_PIXEL = 8
+#: Bytes per pixel that writing the image adds: its 8-bit planes and the encoder's
+#: buffers (6 measured writing a 4096² PNG: tools/memory_4096.py --trace).
+WRITE_BYTES_PER_PIXEL = 8
+#: Bytes per ray of a tile being traced and shaded: its rays, hits, differentials and
+#: the shading's temporaries (56 to 642 measured at spp 1 to 16 on the course scenes and
+#: on 20 transparent, textured layers under 8 shadow-casting lights in fog).
+RAY_BYTES = 1024
 
 
 @dataclasses.dataclass
@@ -78,11 +98,30 @@ def sample_offsets(spp: int) -> np.ndarray:
     return np.stack([(idx + 0.5) / spp, ((idx * p) % spp + 0.5) / spp], axis=1)
 
 
-def check_size(width: int, height: int, spp: int) -> None:
-    if width < 1 or height < 1 or width * height > MAX_PIXELS:
-        raise X3DError(f"image size {width}x{height} is out of range (1 to {MAX_PIXELS} pixels)")
-    if not 1 <= spp <= MAX_SPP:
-        raise X3DError(f"spp {spp} is out of range (1 to {MAX_SPP})")
+def rays_in_flight(width: int, height: int, spp: int, options: RenderOptions) -> int:
+    """Rays of the tiles the worker threads hold at once: the largest tile
+    (:func:`tile_bounds`; at least one image row of ``width × spp`` rays) times the
+    threads that have one."""
+    rows = max(1, options.tile_rays // (spp * width))
+    tiles = -(-height // rows)
+    return min(max(1, options.threads), tiles) * min(rows, height) * width * spp
+
+
+def image_bytes(width: int, height: int, spp: int, options: RenderOptions) -> int:
+    """Bytes a ``width`` × ``height`` render at ``spp`` takes besides its scene: the
+    output planes and writing them (:data:`PLANE_BYTES_PER_PIXEL`,
+    :data:`WRITE_BYTES_PER_PIXEL`) and the tiles in flight (:data:`RAY_BYTES` per ray);
+    the depth plane of a frame with lines is charged once it is known."""
+    return (width * height * (PLANE_BYTES_PER_PIXEL + WRITE_BYTES_PER_PIXEL)
+            + rays_in_flight(width, height, spp, options) * RAY_BYTES)
+
+
+def charge_image(width: int, height: int, spp: int, options: RenderOptions) -> None:
+    """Charge the active memory budget with :func:`image_bytes` (an X3DError naming the
+    image size when it is over)."""
+    memory.charge("image", image_bytes(width, height, spp, options),
+                  f"a {width}x{height} image at spp {spp} (its planes and "
+                  f"{rays_in_flight(width, height, spp, options)} rays in flight)")
 
 
 def _render_tile(frame, accel, tables, width, height, offsets, row0, row1, options, out_color,
@@ -194,17 +233,19 @@ def prepare_frame(graph: SceneGraph, width: int, height: int, time: float = 0.0,
     """
     check_size(width, height, options.spp)
     cache = TessellationCache() if cache is None else cache
-    t0 = _time.perf_counter()
-    values = evaluate(graph, time, options.seed_splines)                    # animate
-    t1 = _time.perf_counter()
-    fopts = options.flatten_options() if flatten_options is None else flatten_options
-    frame = flatten(graph, values, (width, height), fopts, cache, texture_cache)   # flatten
-    t2 = _time.perf_counter()
-    accel = tables = None
-    if accelerate:                                                          # build
-        accel = accel_cache.get(frame) if accel_cache is not None else build_accelerator(frame)
-        tables = ShadingTables.of(frame) if options.kernel == "compiled" else None
-    t3 = _time.perf_counter()
+    with memory.budget(options.max_memory_bytes):        # textures and meshes are charged
+        t0 = _time.perf_counter()
+        values = evaluate(graph, time, options.seed_splines)                # animate
+        t1 = _time.perf_counter()
+        fopts = options.flatten_options() if flatten_options is None else flatten_options
+        frame = flatten(graph, values, (width, height), fopts, cache, texture_cache)  # flatten
+        t2 = _time.perf_counter()
+        accel = tables = None
+        if accelerate:                                                      # build
+            accel = (accel_cache.get(frame) if accel_cache is not None
+                     else build_accelerator(frame))
+            tables = ShadingTables.of(frame) if options.kernel == "compiled" else None
+        t3 = _time.perf_counter()
     return PreparedFrame(graph, values, frame, accel, tables, width, height, float(time),
                          options, cache, {"evaluate": t1 - t0, "flatten": t2 - t1,
                                           "build": t3 - t2})
@@ -235,26 +276,34 @@ def render_frame(graph: SceneGraph, width: int, height: int, time: float = 0.0,
                  options: RenderOptions = RenderOptions(),
                  cache: TessellationCache | None = None, texture_cache=None,
                  accel_cache: AcceleratorCache | None = None) -> RenderResult:
-    """Render ``graph`` at ``time`` seconds: the whole pipeline, top to bottom."""
-    t0 = _time.perf_counter()
-    prepared = prepare_frame(graph, width, height, time, options, cache, texture_cache,
-                             accel_cache)                       # animate, flatten, build
-    frame, accel, tables = prepared.frame, prepared.accel, prepared.tables
-    t3 = _time.perf_counter()
+    """Render ``graph`` at ``time`` seconds: the whole pipeline, top to bottom, inside
+    one memory budget (``options.max_memory_bytes``), the image charged first."""
+    check_size(width, height, options.spp)
+    with memory.budget(options.max_memory_bytes) as budget:
+        charge_image(width, height, options.spp, options)
+        t0 = _time.perf_counter()
+        prepared = prepare_frame(graph, width, height, time, options, cache, texture_cache,
+                                 accel_cache)                   # animate, flatten, build
+        frame, accel, tables = prepared.frame, prepared.accel, prepared.tables
+        t3 = _time.perf_counter()
 
-    offsets = sample_offsets(options.spp)                       # trace and shade, per tile
-    n_pixels = width * height
-    color = np.empty((n_pixels, 3), np.float32)
-    alpha = np.empty(n_pixels, np.float32)
-    tri = np.empty(n_pixels, np.int32)
-    lines = frame.lines
-    depth = np.empty(n_pixels) if lines is not None and not lines.is_empty else None
-    tile_times = run_tiles(
-        lambda a, b: _render_tile(frame, accel, tables, width, height, offsets, a, b, options,
-                                  color, alpha, tri, depth),
-        tile_bounds(width, height, options.spp, options.tile_rays), options.threads)
-    if depth is not None:                                       # lines and points over it
-        draw_lines(lines, frame.camera, width, height, color, alpha, depth)
+        offsets = sample_offsets(options.spp)                   # trace and shade, per tile
+        n_pixels = width * height
+        lines = frame.lines
+        has_lines = lines is not None and not lines.is_empty
+        if has_lines:
+            budget.charge("depth plane", n_pixels * DEPTH_BYTES_PER_PIXEL,
+                          f"the depth plane of a {width}x{height} image with lines or points")
+        color = np.empty((n_pixels, 3), np.float32)
+        alpha = np.empty(n_pixels, np.float32)
+        tri = np.empty(n_pixels, np.int32)
+        depth = np.empty(n_pixels) if has_lines else None
+        tile_times = run_tiles(
+            lambda a, b: _render_tile(frame, accel, tables, width, height, offsets, a, b,
+                                      options, color, alpha, tri, depth),
+            tile_bounds(width, height, options.spp, options.tile_rays), options.threads)
+        if depth is not None:                                   # lines and points over it
+            draw_lines(lines, frame.camera, width, height, color, alpha, depth)
     t4 = _time.perf_counter()
     timings = dict(prepared.timings)
     for key in ("rays", "cast", "shade"):
@@ -262,11 +311,27 @@ def render_frame(graph: SceneGraph, width: int, height: int, time: float = 0.0,
     timings["trace_wall"] = t4 - t3
     timings["total"] = t4 - t0
     if not np.all(np.isfinite(color)):
-        # Never let a NaN reach a pixel: it would mean a bug upstream; name it.
-        raise X3DError("internal error: non-finite pixel values (please report this scene)",
-                       None, graph.path)
+        _non_finite(color, tri, frame, graph)
     return RenderResult(color.reshape(height, width, 3), alpha.reshape(height, width),
                         tri.reshape(height, width), frame, timings)
+
+
+def _non_finite(color: np.ndarray, tri: np.ndarray, frame: FrameScene, graph: SceneGraph):
+    """Never let a NaN reach a pixel: it means a bug upstream.  Raise an X3DError naming
+    the geometry most of the bad pixels show (color : (n, 3) float32, tri : (n,) int32)."""
+    bad = ~np.isfinite(color).all(axis=1)
+    seen = tri[bad]
+    seen = seen[seen >= 0]
+    count = int(bad.sum())
+    if seen.size:
+        shapes = frame.mesh.tri_shape[seen]
+        shape = int(np.bincount(shapes).argmax())
+        geometry = frame.shapes[shape].geometry
+        raise X3DError(f"internal error: {count} pixel(s) came out NaN or infinite, "
+                       f"{int(np.sum(shapes == shape))} of them on this shape (please report "
+                       "this scene)", geometry.loc, geometry.label())
+    raise X3DError(f"internal error: {count} pixel(s) of the background came out NaN or "
+                   "infinite (please report this scene)", None, graph.path)
 
 
 def background_image(frame: FrameScene, width: int, height: int) -> np.ndarray:

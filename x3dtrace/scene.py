@@ -104,7 +104,11 @@ class Scene:
 
         Options: viewpoint (DEF, description or index), camera (a CameraOverride or a
         dict: position, orientation, look_at, fov), tessellation, tolerance_px,
-        threads, … (see :class:`~x3dtrace.options.RenderOptions`).
+        threads, max_memory_bytes (the render's memory budget: the image's buffers, its
+        textures and meshes are counted before they are allocated, and a render that
+        would need more is an :class:`~x3dtrace.model.errors.X3DError` naming what;
+        default the smaller of 4 GiB and half the machine's memory), … (see
+        :class:`~x3dtrace.options.RenderOptions`).
         """
         return self.render_result(width, height, spp, time, **options).color
 

@@ -47,11 +47,11 @@ GLOBAL = {"--debug", "-q", "--quiet", "--json", "--warnings"}
 
 #: Each command's flags that are not scene options.
 OWN = {
-    "render": {"-h", "--help", "--size", "-o", "--output", "--time", "--alpha", "--pass"}
-    | GLOBAL,
+    "render": {"-h", "--help", "--size", "-o", "--output", "--time", "--alpha", "--pass",
+               "--bit-depth", "--quality"} | GLOBAL,
     "animate": {"-h", "--help", "--size", "-o", "--output", "--fps", "--start", "--duration",
                 "--frames", "--jobs", "--scheduler", "--shared-path", "--resume", "--alpha",
-                "-q", "--quiet", "--timings"} | GLOBAL,
+                "-q", "--quiet", "--timings", "--bit-depth", "--quality"} | GLOBAL,
     "probe": {"-h", "--help", "--size", "--pixel", "--field", "--pass", "--time", "--json",
               "-o", "--output"} | GLOBAL,
     "compare": {"-h", "--help", "--tolerance", "--max-fraction", "--region", "--diff",
@@ -74,7 +74,8 @@ def test_render_flags_are_the_cli_fields():
     assert GENERATED == {"--spp", "--viewpoint", "--tessellation", "--threads",
                          "--seed-splines", "--straighten-horizon", "--texture-mode",
                          "--texture-filter", "--shadows", "--camera-position",
-                         "--camera-orientation", "--fov", "--look-at"}   # today's spellings
+                         "--camera-orientation", "--fov", "--look-at",
+                         "--max-memory"}                              # today's spellings
 
 
 @pytest.mark.parametrize("command", sorted(OWN))

@@ -22,6 +22,8 @@ import sys
 
 from x3dtrace.commands.options import (
     add_scene_options,
+    check_scene_args,
+    finite_float,
     positive_int,
     render_kwargs,
     report_output,
@@ -55,6 +57,7 @@ def default_duration(scene) -> float:
 
 
 def run(args) -> int:
+    check_scene_args(args)                         # sizes and ranges: before any scene
     from x3dtrace.commands.options import load_scene
     from x3dtrace.output.sequence import (
         AnimationFile,
@@ -151,7 +154,8 @@ def add_parser(sub) -> None:
     add_format_options(p)
     p.add_argument("--fps", type=_positive_float, default=24.0, help="frames per second "
                    "(default 24)")
-    p.add_argument("--start", type=float, default=0.0, help="time of frame 0, seconds after "
+    p.add_argument("--start", type=finite_float, default=0.0,
+                   help="time of frame 0, seconds after "
                    "load (default 0)")
     length = p.add_mutually_exclusive_group()
     length.add_argument("--duration", type=_positive_float,

@@ -6,16 +6,21 @@ import json
 
 from x3dtrace.commands.options import (
     add_scene_options,
-    finite_float,
+    add_time,
+    check_scene_args,
     load_scene,
-    positive_int,
     render_kwargs,
 )
+from x3dtrace.options import bounded_int
+
+#: Most renders ``--repeats`` may ask for (a huge count would run for ever).
+MAX_REPEATS = 1000
 
 
 def run(args) -> int:
     from x3dtrace.diagnostics.bench import bench
 
+    check_scene_args(args)                         # before the scene is read
     scene = load_scene(args)
     result = bench(scene, *args.size, spp=args.spp, repeats=args.repeats, time_s=args.time,
                    **render_kwargs(args))
@@ -48,9 +53,9 @@ def add_parser(sub) -> None:
                                    "rays, cast, shade) and of writing the PNG, beside a bare "
                                    "embreex build and cast of the same rays.")
     add_scene_options(p, spp_default=1, size_default=(1024, 1024))
-    p.add_argument("--time", type=finite_float, default=0.0,
-                   help="seconds after load (default 0)")
-    p.add_argument("--repeats", type=positive_int, default=5,
-                   help="renders to time; the median is reported (default 5)")
+    add_time(p)
+    p.add_argument("--repeats", type=bounded_int(1, MAX_REPEATS), default=5,
+                   help=f"renders to time, 1 to {MAX_REPEATS}; the median is reported "
+                        "(default 5)")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON line")
     p.set_defaults(func=run)

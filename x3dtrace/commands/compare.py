@@ -25,7 +25,8 @@ from x3dtrace.commands.options import (
     SCENE_HELP,
     WARNINGS,
     add_scene_group,
-    finite_float,
+    add_time,
+    check_scene_args,
     render_kwargs,
 )
 
@@ -68,47 +69,66 @@ def _row(name: str, e) -> str:
 
 def run(args) -> int:
     from x3dtrace.diagnostics.compare import (
+        charge_comparison,
         check_image_name,
+        check_input,
         compare_images,
         compare_scene,
         load_image,
         write_heatmap,
         write_side_by_side,
     )
+    from x3dtrace.model import memory
     from x3dtrace.model.errors import X3DError
+    from x3dtrace.output.image import check_output_path
 
     a_path, b_path = Path(args.a), Path(args.b)
     if args.side_by_side:
         check_image_name(args.side_by_side)             # a bad suffix fails before any work
     if b_path.suffix.lower() in SCENE_SUFFIXES:
         raise X3DError(f"B must be an image, not a scene ({b_path}); put the scene first")
-    ref = load_image(b_path)
-    height, width = ref.shape[:2]
     scene_mode = a_path.suffix.lower() in SCENE_SUFFIXES
+    if not scene_mode and args.region != "whole":
+        raise X3DError("--region flat needs a scene as A (it splits pixels by what the "
+                       "scene's rays hit)")
+    # Both inputs are sized from their headers before either is decoded.
+    header = check_input(b_path)
+    if not scene_mode:
+        check_input(a_path)
+    width, height = header.width, header.height
+    if scene_mode:
+        check_scene_args(args, (width, height))     # before the scene is read
     report = {"a": str(a_path), "b": str(b_path), "mode": "scene" if scene_mode else "images",
               "size": [width, height], "tolerance": args.tolerance,
               "max_fraction": args.max_fraction, "region": args.region}
-    if scene_mode:                                   # only now: the loader and the renderer
-        from x3dtrace.scene import load
+    with memory.budget(args.max_memory_bytes):
+        charge_comparison(header)
+        scene = None
+        if scene_mode:                               # only now: the loader and the renderer
+            from x3dtrace.scene import load
 
-        scene = load(a_path, allow_outside=args.allow_outside)
-        cmp = compare_scene(scene, b_path, time=args.time, tolerance=args.tolerance,
-                            spp=args.spp, **render_kwargs(args))
-        ours, judged = cmp.rendered, (cmp.flat if args.region == "flat" else cmp.whole)
-        report.update(time=args.time, spp=args.spp, whole=_errors_dict(cmp.whole),
-                      flat=_errors_dict(cmp.flat), curved=_errors_dict(cmp.curved),
-                      coverage_mismatch=cmp.coverage_mismatch)
-    else:
-        if args.region != "whole":
-            raise X3DError("--region flat needs a scene as A (it splits pixels by what the "
-                           "scene's rays hit)")
-        ours = load_image(a_path)
-        judged = compare_images(ours, ref, args.tolerance, names=(str(a_path), str(b_path)))
-        report.update(whole=_errors_dict(judged))
-    if args.diff:
-        write_heatmap(ours, ref, args.diff)
-    if args.side_by_side:
-        write_side_by_side(ours, ref, args.side_by_side)
+            scene = load(a_path, allow_outside=args.allow_outside)
+        # The outputs may be neither input nor any file the scene reads.
+        protected = [b_path] + (scene.files() if scene is not None else [a_path])
+        for out in (args.diff, args.side_by_side):
+            if out:
+                check_output_path(out, protected)
+        ref = load_image(b_path)
+        if scene_mode:
+            cmp = compare_scene(scene, b_path, time=args.time, tolerance=args.tolerance,
+                                spp=args.spp, **render_kwargs(args))
+            ours, judged = cmp.rendered, (cmp.flat if args.region == "flat" else cmp.whole)
+            report.update(time=args.time, spp=args.spp, whole=_errors_dict(cmp.whole),
+                          flat=_errors_dict(cmp.flat), curved=_errors_dict(cmp.curved),
+                          coverage_mismatch=cmp.coverage_mismatch)
+        else:
+            ours = load_image(a_path)
+            judged = compare_images(ours, ref, args.tolerance, names=(str(a_path), str(b_path)))
+            report.update(whole=_errors_dict(judged))
+        if args.diff:
+            write_heatmap(ours, ref, args.diff)
+        if args.side_by_side:
+            write_side_by_side(ours, ref, args.side_by_side)
     passed = judged.fraction_over <= args.max_fraction
     status = 0 if passed else 1
     report.update(passed=passed, exit_status=status, diff=args.diff,
@@ -163,7 +183,6 @@ def add_parser(sub) -> None:
     p.add_argument("--side-by-side", metavar="OUT.png",
                    help="write A, B and the heat map side by side in one image")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON line")
-    p.add_argument("--time", type=finite_float, default=0.0,
-                   help="when A is a scene: seconds after load (default 0)")
+    add_time(p, "when A is a scene: seconds after load (default 0)")
     add_scene_group(p, spp_default=RENDER_SPP)
     p.set_defaults(func=run)

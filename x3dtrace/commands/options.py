@@ -17,12 +17,15 @@ so each record says how many came since the previous one.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import re
 import sys
 from pathlib import Path
 
 from x3dtrace.options import (
     RenderOptions,
+    check_size,
     cli_fields,
     cli_flags,
     finite_float,
@@ -30,9 +33,10 @@ from x3dtrace.options import (
     size,
 )
 
-__all__ = ["RENDER_SPP", "SCENE_GROUP", "SCENE_HELP", "WARNINGS", "add_allow_outside",
-           "add_render_options", "add_scene_group", "add_scene_options", "finite_float", "load_scene",
-           "positive_int", "render_kwargs", "report_output", "size"]
+__all__ = ["RENDER_SPP", "SCENE_GROUP", "SCENE_HELP", "WARNINGS", "accept_negative_numbers",
+           "add_allow_outside", "add_render_options", "add_scene_group", "add_scene_options",
+           "add_time", "check_scene_args", "finite_float", "load_scene", "positive_int",
+           "render_kwargs", "report_output", "size"]
 
 #: ``render``'s default --spp, which ``compare`` (and ``animate``) share, so that
 #: ``render S -o r.png`` then ``compare S r.png`` render the same pixels.
@@ -71,10 +75,31 @@ def add_allow_outside(p) -> None:
                    help="let Inline and texture URLs read files under DIR too")
 
 
+#: What argparse takes for a negative number rather than an option: its own -1 and -.5,
+#: and also -1e3, -1.5e-3, -inf and -nan (argparse 3.11 reads ``--time -1e3`` and
+#: ``--camera-position -1e3 0 5`` as an unknown option ``-1e3``, and ``--time -inf`` as a
+#: missing value, instead of handing the word to the flag's parser).
+NEGATIVE_NUMBER = re.compile(r"^-(?:\.?\d|inf(?:inity)?$|nan$)", re.IGNORECASE)
+
+
+def accept_negative_numbers(p: argparse.ArgumentParser) -> None:
+    """Let the flags of ``p`` take every negative number (:data:`NEGATIVE_NUMBER`) as their
+    value; their parsers then refuse what is not finite, with their own message."""
+    p._negative_number_matcher = NEGATIVE_NUMBER
+
+
+def add_time(p, help: str = "seconds after load (default 0)") -> None:
+    """``--time T``: a finite number of seconds (:func:`finite_float`: nan, inf, -inf and
+    1e999 are refused as the flag is parsed, one line and exit status 2)."""
+    p.add_argument("--time", type=finite_float, default=0.0, help=help)
+
+
 def add_scene_group(p: argparse.ArgumentParser, spp_default: int = RENDER_SPP,
                     overrides: dict | None = None):
     """The scene options (the render flags and --allow-outside) in their own group of
-    ``p``; returns the group."""
+    ``p``; returns the group.  ``p`` takes negative numbers as values
+    (:func:`accept_negative_numbers`)."""
+    accept_negative_numbers(p)
     group = p.add_argument_group(SCENE_GROUP, "how the scene is rendered (the same flags "
                                               "for render, animate, probe, compare, bench)")
     add_render_options(group, spp_default, overrides)
@@ -118,6 +143,20 @@ def render_kwargs(args, options=None) -> dict:
             kwargs[f.name] = f.metadata["nested"](**given) if given else None
     kwargs.pop("spp", None)
     return kwargs
+
+
+def check_scene_args(args, image_size: tuple[int, int] | None = None) -> RenderOptions:
+    """The scene options of ``args`` checked before any work, each a one-line X3DError
+    (exit status 2): --size and --spp in range (:func:`x3dtrace.options.check_size`;
+    ``image_size`` instead of ``args.size`` where an image gives the size) and every
+    other value as :class:`RenderOptions` checks it (threads, tessellation, memory…).
+    Returns the options."""
+    width, height = image_size if image_size is not None else args.size
+    check_size(width, height, args.spp)
+    defaults = {f.name: f.default for f in dataclasses.fields(RenderOptions)}
+    given = {name: value for name, value in render_kwargs(args).items()
+             if value is not None or defaults.get(name) is None}   # animate's threads: None
+    return RenderOptions(spp=args.spp, **given)
 
 
 def load_scene(args):

@@ -15,21 +15,25 @@ import json
 
 from x3dtrace.commands.options import (
     add_scene_options,
-    finite_float,
+    add_time,
+    check_scene_args,
     load_scene,
     render_kwargs,
     report_output,
 )
+from x3dtrace.options import bounded_int
 
 
 def run(args) -> int:
     from x3dtrace.model.errors import X3DError
 
+    if args.output is not None and args.pass_kind is None:
+        raise X3DError("-o/--output goes with --pass (probe --pixel and --field print)")
+    if args.field is None:
+        check_scene_args(args)                     # before the scene is read
     scene = load_scene(args)
     if args.pass_kind is not None:
         return _run_pass(scene, args)
-    if args.output is not None:
-        raise X3DError("-o/--output goes with --pass (probe --pixel and --field print)")
     if args.field is not None:
         from x3dtrace.diagnostics.fields import probe_field
 
@@ -80,14 +84,13 @@ def add_parser(sub) -> None:
                     "FILE.png and FILE.npy.")
     add_scene_options(p, spp_default=1)
     what = p.add_mutually_exclusive_group(required=True)
-    what.add_argument("--pixel", nargs=2, type=int, metavar=("X", "Y"),
+    what.add_argument("--pixel", nargs=2, type=bounded_int(0), metavar=("X", "Y"),
                       help="pixel column and row, (0, 0) top-left")
     what.add_argument("--field", metavar="DEF.field",
                       help="a field (or event) of a DEF-named node, e.g. esfera.translation")
     what.add_argument("--pass", dest="pass_kind", choices=KINDS,
                       help="write this render pass (needs -o FILE.png or writes SCENE_KIND.png)")
-    p.add_argument("--time", type=finite_float, default=0.0,
-                   help="seconds after load (default 0)")
+    add_time(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of text (one line)")
     p.add_argument("-o", "--output", metavar="FILE.png",
                    help="with --pass: the picture; the exact values go to FILE.npy")

@@ -19,7 +19,13 @@ from __future__ import annotations
 
 import sys
 
-from x3dtrace.commands.options import add_scene_options, render_kwargs, report_output
+from x3dtrace.commands.options import (
+    add_scene_options,
+    add_time,
+    check_scene_args,
+    render_kwargs,
+    report_output,
+)
 
 #: The exit status when a scene failed (the CLI's usual one for bad input).
 EXIT_FAILED = 2
@@ -36,6 +42,7 @@ def _report(args, result, line: str, **record) -> None:
 
 
 def run(args) -> int:
+    check_scene_args(args)                         # sizes and ranges: once, before any scene
     if args.pass_kind != "color":
         return _run_passes(args)
     from x3dtrace.output.stills import render_many
@@ -61,10 +68,12 @@ def _run_passes(args) -> int:
     from x3dtrace.diagnostics.passes import (
         MASKED,
         check_pass_output,
+        pass_paths,
         render_passes,
         save_arrays,
         save_pass,
     )
+    from x3dtrace.output.image import check_output_path
     from x3dtrace.output.metadata import render_metadata
     from x3dtrace.output.stills import StillResult, each_scene, output_paths
     from x3dtrace.render import check_size
@@ -81,6 +90,8 @@ def _run_passes(args) -> int:
 
     def work(scene, out) -> StillResult:
         loaded = load(scene, allow_outside=args.allow_outside)
+        for path in pass_paths(out, kind):         # never over a file the scene reads
+            check_output_path(path, loaded.files())
         output = {"bit_depth": args.bit_depth, "quality": args.quality,
                   "metadata": render_metadata(loaded, width, height, spp=spp, time=args.time,
                                               options=options, spec=specs[out],
@@ -150,7 +161,7 @@ def add_parser(sub) -> None:
                         ".tif/.tiff, .exr (needs x3dtrace[exr]) (default: SCENE name with "
                         ".png); with several scenes a pattern such as 'out/{stem}.png'")
     add_format_options(p)
-    p.add_argument("--time", type=float, default=0.0, help="seconds after load (default 0)")
+    add_time(p)
     p.add_argument("--alpha", action="store_true",
                    help="write RGBA, transparent where no surface is hit")
     p.add_argument("--pass", dest="pass_kind", default="color",

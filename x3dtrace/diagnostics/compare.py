@@ -8,6 +8,11 @@ the background").
 
 Comparing two image files needs numpy and pillow only: the renderer is imported
 by :func:`compare_scene`.
+
+Image files are untrusted input: each is sized from its header before it is decoded
+(:func:`load_image`, :func:`check_input`: at most :func:`max_input_pixels`), and the
+comparison's planes are charged to the
+render's memory budget (:data:`COMPARE_BYTES_PER_PIXEL`, ``max_memory_bytes``).
 """
 
 from __future__ import annotations
@@ -20,8 +25,11 @@ import numpy as np
 from PIL import UnidentifiedImageError
 
 from x3dtrace.diagnostics import metrics
+from x3dtrace.model import memory
 from x3dtrace.model.errors import FileLoc, X3DError
+from x3dtrace.options import MAX_PIXELS
 from x3dtrace.output.image import encode, load_png, to_8bit, write_image
+from x3dtrace.textures.image import ImageHeader, check_image_size
 
 if TYPE_CHECKING:
     from x3dtrace.scene import Scene
@@ -37,14 +45,41 @@ class SceneComparison:
     rendered: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
 
 
+#: Bytes per pixel of a comparison besides the render: the two 8-bit images, the
+#: background's rays and colours, the masks, the differences, a heat map (measured 125
+#: comparing a 1024×768 scene with its render, up to 79 comparing two images and writing
+#: a side-by-side), charged to the memory budget before the images are decoded.
+COMPARE_BYTES_PER_PIXEL = 160
+
+
+def charge_comparison(header: ImageHeader) -> None:
+    """Charge the active memory budget with the planes of comparing images of
+    ``header``'s size (an X3DError naming the size when over)."""
+    memory.charge("planes", header.width * header.height * COMPARE_BYTES_PER_PIXEL,
+                  f"comparing {header.width}x{header.height} images")
+
+
 def compare_scene(scene: Scene, reference_path, time: float = 0.0, tolerance: int = 2,
                   spp: int = 1, **options) -> SceneComparison:
     """Render ``scene`` at the reference's size (``spp`` and ``options``: RenderOptions
-    keywords) and split the errors as the module docstring says."""
+    keywords) and split the errors as the module docstring says.  The reference is
+    sized from its header (:func:`check_input`) and the comparison's planes charged to
+    the memory budget with the render's (``options["max_memory_bytes"]``) before
+    anything is decoded or rendered."""
+    from x3dtrace.render import RenderOptions
+
+    header = check_input(reference_path, "reference image")
+    limit = options.get("max_memory_bytes", RenderOptions.max_memory_bytes)
+    with memory.budget(limit):
+        charge_comparison(header)
+        return _compare_scene(scene, load_image(reference_path, "reference image"), time,
+                              tolerance, spp, **options)
+
+
+def _compare_scene(scene: Scene, ref: np.ndarray, time, tolerance, spp, **options):
     from x3dtrace.geometry.tessellate import CURVED
     from x3dtrace.render import background_image
 
-    ref = load_png(reference_path)
     h, w = ref.shape[:2]
     result = scene.render_result(w, h, spp=spp, time=time, **options)
     ours = to_8bit(result.color)
@@ -68,15 +103,43 @@ def compare_scene(scene: Scene, reference_path, time: float = 0.0, tolerance: in
 # -- image files ----------------------------------------------------------------------------
 
 
-def load_image(path) -> np.ndarray:
-    """(h, w, 3) uint8 of an image file; a missing or unreadable file is an X3DError."""
+def max_input_pixels() -> int:
+    """The most pixels an input image may have: :data:`~x3dtrace.options.MAX_PIXELS`, the
+    largest image x3dtrace renders, or fewer where pillow decodes fewer (twice its
+    ``Image.MAX_IMAGE_PIXELS``, 178,956,970 by default: its decompression-bomb error)."""
+    from PIL import Image
+
+    bomb = Image.MAX_IMAGE_PIXELS
+    return MAX_PIXELS if not bomb else min(MAX_PIXELS, 2 * int(bomb))
+
+
+def check_input(path, what: str = "image") -> ImageHeader:
+    """The size an input image declares, from its header alone
+    (:func:`x3dtrace.textures.image.check_image_size`), or an X3DError naming the file:
+    missing, unreadable, or over :func:`max_input_pixels` (a PNG whose header claims
+    gigapixels is refused before a byte of it is decoded)."""
     path = Path(path)
     if not path.is_file():
         raise X3DError("no such image file", FileLoc(str(path)))
+    return check_image_size(path, max_input_pixels(), f"the {what}", max_side=None)
+
+
+def load_image(path, what: str = "image") -> np.ndarray:
+    """(h, w, 3) uint8 of an image file, its size checked from its header first
+    (:func:`check_input`); a missing, unreadable or oversized file is an X3DError."""
+    import warnings
+
+    from PIL import Image
+
+    path = Path(path)
+    check_input(path, what)
     try:
-        return load_png(path)
+        with warnings.catch_warnings():
+            # Sized by check_input already (pillow's warning is an exception under pytest).
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            return load_png(path)
     except (UnidentifiedImageError, OSError) as exc:
-        raise X3DError(f"cannot read the image ({exc.__class__.__name__}: {exc})",
+        raise X3DError(f"cannot read the {what} ({exc.__class__.__name__}: {exc})",
                        FileLoc(str(path))) from None
 
 
@@ -91,7 +154,10 @@ def compare_images(a: np.ndarray, b: np.ndarray, tolerance: int = 2,
 
 
 def compare_png_files(a_path, b_path, tolerance: int = 2) -> metrics.ImageErrors:
-    """Compare two image files pixel by pixel (8-bit levels, every pixel)."""
+    """Compare two image files pixel by pixel (8-bit levels, every pixel); both are sized
+    from their headers (:func:`check_input`) before either is decoded."""
+    check_input(a_path)
+    check_input(b_path)
     return compare_images(load_image(a_path), load_image(b_path), tolerance,
                           names=(str(a_path), str(b_path)))
 

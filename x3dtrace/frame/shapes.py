@@ -5,6 +5,7 @@ line and point geometry, and the one concatenated world mesh."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -19,9 +20,36 @@ from x3dtrace.frame.types import (
 from x3dtrace.geometry import tessellate as tess
 from x3dtrace.geometry.lines import line_mesh
 from x3dtrace.geometry.mesh import LocalMesh
+from x3dtrace.model import memory
 from x3dtrace.model import transforms as tf
 from x3dtrace.model.errors import GeometryError, X3DError, warn
 from x3dtrace.model.nodes import Node
+
+#: What a mesh costs a frame in all, per triangle, as the memory budget counts it before
+#: tessellating (from :func:`x3dtrace.geometry.tessellate.triangle_bound`): the larger of
+#: the tessellation's own peak (measured on a 400k-triangle IndexedFaceSet: 267 bytes,
+#: 322 with a creaseAngle) and what stays (the local mesh, 156, its copy in the world
+#: mesh, 164, and Embree's, 84 to 116: 450 measured).
+MESH_BYTES_PER_TRIANGLE = 512
+#: ... and more for per-corner colours (a Color node: 96 bytes in the local mesh and 96
+#: in the world mesh; measured 395 at the tessellation's peak, 640 in all).
+COLOR_BYTES_PER_TRIANGLE = 192
+#: Bytes per triangle of Embree's scene: its float32 copy of the mesh and its tree
+#: (84 to 116 measured on 1 M and 3 M triangles, ``x3dtrace.trace.accel.Accelerator``).
+EMBREE_BYTES_PER_TRIANGLE = 128
+
+
+def mesh_nbytes(mesh: LocalMesh) -> int:
+    """Bytes of a mesh's arrays (positions, triangles, normals, colours, coordinates)."""
+    return sum(a.nbytes for a in (mesh.positions, mesh.triangles, mesh.normals, mesh.colors,
+                                  mesh.texcoords) if a is not None)
+
+
+def instance_nbytes(mesh: LocalMesh) -> int:
+    """Bytes one instance of ``mesh`` adds to a frame: its copy in the world mesh (the
+    same arrays, and the shape index of each triangle, 8 bytes) and in Embree's scene
+    (what :meth:`TessellationCache.get` charges for each)."""
+    return mesh_nbytes(mesh) + mesh.n_triangles * (8 + EMBREE_BYTES_PER_TRIANGLE)
 
 
 class TessellationCache:
@@ -30,6 +58,12 @@ class TessellationCache:
     Field values are immutable arrays, and an animated value is a new object,
     so the key changes exactly when the geometry does.  The cache holds the
     values it was keyed by, so an ``id`` is never reused while cached.
+
+    Each mesh a frame asks for is charged to the active memory budget
+    (:mod:`x3dtrace.model.memory`): a new one from its node's triangle bound before it
+    is tessellated (:data:`MESH_BYTES_PER_TRIANGLE`), then at its size, and every
+    instance at what it adds to the world mesh and Embree's scene
+    (:func:`instance_nbytes`); over the budget is an X3DError naming the node.
     """
 
     #: Versions kept per (node, segments): an animated mesh makes a new one every
@@ -41,6 +75,7 @@ class TessellationCache:
         self._max = max_entries
         self._versions: dict = {}        # (serial, segments) → keys, oldest first
         self._last_world = None          # (key, local meshes kept alive, WorldMesh)
+        self._calls = itertools.count()  # tells the instances' memory charges apart
 
     def world_mesh(self, instances, local_meshes, uv_matrices, build) -> "WorldMesh":
         """The frame's concatenated world mesh, reused as the same object when no
@@ -60,8 +95,18 @@ class TessellationCache:
         key = (node.serial, segments, tuple(id(v) for v in deps))
         hit = self._entries.get(key)
         if hit is not None:
+            self._charge(key, node, hit[0], hit[2])
             return hit[0]
+        bound = tess.triangle_bound(node, values, segments)
+        if bound:
+            color = "color" in node.values and values.get(node, "color") is not None
+            per = MESH_BYTES_PER_TRIANGLE + (COLOR_BYTES_PER_TRIANGLE if color else 0)
+            memory.charge(("mesh", key), bound * per, f"its mesh of up to {bound} triangles",
+                          node.loc, node.label)
         mesh = tess.tessellate(node, values, segments)
+        nbytes = mesh_nbytes(mesh) if mesh is not None else 0
+        if mesh is not None:
+            self._charge(key, node, mesh, nbytes)
         if len(self._entries) >= self._max:
             self._entries.clear()
             self._versions.clear()
@@ -69,8 +114,22 @@ class TessellationCache:
         while len(versions) >= self.VERSIONS:
             self._entries.pop(versions.pop(0), None)
         versions.append(key)
-        self._entries[key] = (mesh, deps)
+        self._entries[key] = (mesh, deps, nbytes)
         return mesh
+
+    def _charge(self, key, node: Node, mesh: LocalMesh, nbytes: int) -> None:
+        """Charge the active memory budget with ``mesh`` (``nbytes``: its arrays; once per
+        frame) and with one instance of it (:func:`instance_nbytes`)."""
+        budget = memory.current()
+        if budget is None or not mesh.n_triangles:
+            return
+        n = mesh.n_triangles
+        budget.charge(("mesh", key), nbytes, lambda: f"its mesh of {n} triangles", node.loc,
+                      node.label)
+        budget.charge(("instance", next(self._calls)),
+                      nbytes + n * (8 + EMBREE_BYTES_PER_TRIANGLE),
+                      lambda: f"one more instance of its mesh of {n} triangles", node.loc,
+                      node.label)
 
 
 def geometry_values(node: Node, values: FieldValues, depth: int = 2) -> tuple:
@@ -194,9 +253,17 @@ def flat_mesh(mesh: LocalMesh) -> LocalMesh:
 
 
 def world_mesh(instances, local_meshes, n_shapes, uv_matrices) -> WorldMesh:
+    """The frame's one world-space mesh: every instance's local mesh transformed and
+    concatenated (per-corner colours and coordinates for all when any mesh has them:
+    zeros where one has none, charged to the memory budget first)."""
     positions, triangles, normals, colors, texcoords, tri_shape = [], [], [], [], [], []
     any_color = any(m.colors is not None for m in local_meshes)
     any_uv = any(m.texcoords is not None for m in local_meshes)
+    padding = sum(m.n_triangles * ((96 if any_color and m.colors is None else 0)
+                                   + (48 if any_uv and m.texcoords is None else 0))
+                  for m in local_meshes)
+    memory.charge("world mesh padding", padding, "the world mesh's colours and texture "
+                  "coordinates for the meshes without them")
     offset = 0
     for index, (inst, mesh) in enumerate(zip(instances, local_meshes)):
         if mesh.n_triangles == 0:

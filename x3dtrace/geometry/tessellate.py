@@ -244,15 +244,88 @@ class Builder:
     build(node, values, segments) -> LocalMesh; may raise GeometryError (field named)
     radius(node, values) -> float : a curved primitive's largest radius, from which
         ``segments`` is chosen; None for nodes that do not use ``segments``
+    triangles(node, values, segments) -> int : at least as many triangles as ``build``
+        makes, read from the field values' lengths without building anything (the memory
+        budget is charged with it before tessellating: :func:`triangle_bound`); None for a
+        node whose count is not known beforehand (Text)
     """
 
     build: Callable
     radius: Callable | None = None
+    triangles: Callable | None = None
 
 
 def curved_radius(node, values) -> float:
     """The largest radius of a curved primitive (for choosing ``segments``)."""
     return BUILDERS[node.type_name].radius(node, values)
+
+
+def triangle_bound(node, values, segments: int) -> int | None:
+    """At least as many triangles as :func:`tessellate` makes of ``node`` (None: not
+    known beforehand), from the lengths of its fields only: what the memory budget is
+    charged with before the mesh is built (:mod:`x3dtrace.model.memory`)."""
+    builder = BUILDERS.get(node.type_name)
+    if builder is None:
+        return 0
+    if builder.triangles is None:
+        return None
+    return int(builder.triangles(node, values, segments))
+
+
+def _length(node, values, field, child_field=None) -> int:
+    """Entries of an MF field (of the child node in ``field`` when ``child_field``)."""
+    value = values.get(node, field) if field in node.values else None
+    if child_field is not None:
+        value = None if value is None else values.get(value, child_field)
+    return 0 if value is None else len(value)
+
+
+def _polygon_triangles(index) -> int:
+    """Triangles of the −1-separated polygons (or strips, fans) of ``index``: k − 2 for a
+    run of k ≥ 3 entries (what fan, ear-clipping and strip triangulation all make)."""
+    idx = np.asarray(index).reshape(-1)
+    if idx.size == 0:
+        return 0
+    cuts = np.concatenate([[-1], np.flatnonzero(idx < 0), [idx.size]])
+    return int(np.maximum(np.diff(cuts) - 3, 0).sum())
+
+
+def _ifs_triangles(node, values, segments) -> int:
+    return _polygon_triangles(values.get(node, "coordIndex"))
+
+
+def _index_triangles(per_three: bool):
+    def count(node, values, segments) -> int:
+        index = values.get(node, "index")
+        return len(index) // 3 if per_three else _polygon_triangles(index)
+    return count
+
+
+def _points_triangles(per: int, made: int):
+    """``made`` triangles per ``per`` coord points (TriangleSet 1 per 3, QuadSet 2 per 4)."""
+    return lambda node, values, segments: made * (_length(node, values, "coord", "point")
+                                                 // per)
+
+
+def _run_triangles(count_field: str):
+    """Strips and fans: k − 2 triangles per run of k points (``stripCount``, ``fanCount``),
+    and never more than the points (the builder refuses counts that sum to more)."""
+    def count(node, values, segments) -> int:
+        runs = np.asarray(values.get(node, count_field)).reshape(-1)
+        made = int(np.maximum(runs.astype(np.int64) - 2, 0).sum()) if runs.size else 0
+        return min(made, _length(node, values, "coord", "point"))
+    return count
+
+
+def _elevation_triangles(node, values, segments) -> int:
+    nx, nz = int(values.get(node, "xDimension")), int(values.get(node, "zDimension"))
+    cells = max(nx - 1, 0) * max(nz - 1, 0)
+    return 2 * min(cells, _length(node, values, "height"))       # the builder needs nx·nz heights
+
+
+def _extrusion_triangles(node, values, segments) -> int:
+    cross, spine = _length(node, values, "crossSection"), _length(node, values, "spine")
+    return 2 * cross * spine + 2 * cross                          # the body and two caps
 
 
 def _positive(node, values, field):
@@ -447,6 +520,13 @@ def _indexed_quad_set(node, values):
                             **_common(node, values))
 
 
+def g2_segments() -> int:
+    """Sides of Geometry2D's curved outlines (:data:`x3dtrace.geometry.geometry2d.
+    DEFAULT_SEGMENTS`)."""
+    from x3dtrace.geometry.geometry2d import DEFAULT_SEGMENTS
+    return DEFAULT_SEGMENTS
+
+
 def _geometry2d(name):
     from x3dtrace.geometry import geometry2d as g2
     builders = {
@@ -461,35 +541,48 @@ def _geometry2d(name):
     return lambda node, values: builders[name](node, values.get)
 
 
-def _fixed(build):
+def _fixed(build, triangles=None):
     """A :class:`Builder` for a node whose mesh does not depend on ``segments``."""
-    return Builder(lambda node, values, segments: build(node, values))
+    return Builder(lambda node, values, segments: build(node, values), None, triangles)
+
+
+def _constant(n: int):
+    return lambda node, values, segments: n
 
 
 #: The one place a geometry node type (role "geometry" in :mod:`x3dtrace.model.nodes`)
 #: finds its mesh builder; line and point geometry is in :data:`x3dtrace.geometry.lines.
 #: LINE_BUILDERS` instead.
 BUILDERS: dict[str, Builder] = {
-    "Box": Builder(_box),
-    "Sphere": Builder(_sphere, _sphere_radius),
-    "Cylinder": Builder(_cylinder, _cylinder_radius),
-    "Cone": Builder(_cone, _cone_radius),
-    "IndexedFaceSet": _fixed(_ifs),
-    "TriangleSet": _fixed(lambda n, v: meshes.triangle_set(_points(n, v), **_common(n, v))),
-    "IndexedTriangleSet": _fixed(_indexed(meshes.indexed_triangle_set)),
+    "Box": Builder(_box, None, _constant(12)),
+    "Sphere": Builder(_sphere, _sphere_radius,
+                      lambda n, v, segments: 2 * max(2, segments // 2) * segments),
+    "Cylinder": Builder(_cylinder, _cylinder_radius, lambda n, v, segments: 4 * segments),
+    "Cone": Builder(_cone, _cone_radius, lambda n, v, segments: (2 * CONE_ROWS + 1) * segments),
+    "IndexedFaceSet": _fixed(_ifs, _ifs_triangles),
+    "TriangleSet": _fixed(lambda n, v: meshes.triangle_set(_points(n, v), **_common(n, v)),
+                          _points_triangles(3, 1)),
+    "IndexedTriangleSet": _fixed(_indexed(meshes.indexed_triangle_set), _index_triangles(True)),
     "TriangleStripSet": _fixed(lambda n, v: meshes.triangle_strip_set(
-        _points(n, v), np.asarray(v.get(n, "stripCount")), **_common(n, v))),
-    "IndexedTriangleStripSet": _fixed(_indexed(meshes.indexed_triangle_strip_set)),
+        _points(n, v), np.asarray(v.get(n, "stripCount")), **_common(n, v)),
+        _run_triangles("stripCount")),
+    "IndexedTriangleStripSet": _fixed(_indexed(meshes.indexed_triangle_strip_set),
+                                      _index_triangles(False)),
     "TriangleFanSet": _fixed(lambda n, v: meshes.triangle_fan_set(
-        _points(n, v), np.asarray(v.get(n, "fanCount")), **_common(n, v))),
-    "IndexedTriangleFanSet": _fixed(_indexed(meshes.indexed_triangle_fan_set)),
+        _points(n, v), np.asarray(v.get(n, "fanCount")), **_common(n, v)),
+        _run_triangles("fanCount")),
+    "IndexedTriangleFanSet": _fixed(_indexed(meshes.indexed_triangle_fan_set),
+                                    _index_triangles(False)),
     "Text": _fixed(_text),
-    "Extrusion": _fixed(_extrusion),
-    "ElevationGrid": _fixed(_elevation_grid),
-    "QuadSet": _fixed(_quad_set),
-    "IndexedQuadSet": _fixed(_indexed_quad_set),
-    **{name: _fixed(_geometry2d(name)) for name in ("ArcClose2D", "Disk2D", "Rectangle2D",
-                                                    "TriangleSet2D")},
+    "Extrusion": _fixed(_extrusion, _extrusion_triangles),
+    "ElevationGrid": _fixed(_elevation_grid, _elevation_triangles),
+    "QuadSet": _fixed(_quad_set, _points_triangles(4, 2)),
+    "IndexedQuadSet": _fixed(_indexed_quad_set, lambda n, v, segments:
+                             2 * (len(v.get(n, "index")) // 4)),
+    **{name: _fixed(_geometry2d(name), triangles) for name, triangles in (
+        ("ArcClose2D", _constant(2 * g2_segments())), ("Disk2D", _constant(2 * g2_segments())),
+        ("Rectangle2D", _constant(2)),
+        ("TriangleSet2D", lambda n, v, segments: len(v.get(n, "vertices")) // 3))},
 }
 #: Curved primitives: their ``segments`` are chosen from their size on screen.
 CURVED = frozenset(name for name, builder in BUILDERS.items() if builder.radius is not None)

@@ -30,9 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
+from x3dtrace.model import memory
 from x3dtrace.model.errors import X3DError, warn
 from x3dtrace.model.urls import FileRead, is_file, resolve_local
-from x3dtrace.textures.image import read_image
+from x3dtrace.textures.image import MAX_TEXELS, check_image_size, read_image
 
 #: The image shown where a texture cannot be read: a magenta/black checker of
 #: 4×4-texel squares (so bilinear filtering leaves pure magenta inside them).
@@ -40,6 +41,35 @@ _MISSING = np.kron(np.array([[1, 0], [0, 1]], float), np.ones((4, 4)))[:, :, Non
 
 #: Texture filters: "trilinear" (the default) and "xite" (see the module docstring).
 FILTERS = ("trilinear", "xite")
+
+#: Channels counted for an image file before it is decoded: its header is read without
+#: its mode, so the most a decoded image has (RGBA); an RGB file takes ¾ of it.
+FILE_CHANNELS = 4
+
+
+def pyramid_shapes(height: int, width: int) -> list[tuple[int, int]]:
+    """[(h_k, w_k)] of a mip pyramid: level 0, then each side halved (floor, as
+    :func:`_halve` does) while it is above 1, down to 1×1."""
+    shapes = [(height, width)]
+    while height > 1 or width > 1:
+        height, width = max(1, height // 2), max(1, width // 2)
+        shapes.append((height, width))
+    return shapes
+
+
+def texture_bytes(width: int, height: int, channels: int = FILE_CHANNELS) -> int:
+    """Bytes the :class:`Texture` of a ``width`` × ``height`` image of ``channels``
+    channels takes, mip levels included (float64; about 4/3 of level 0 for a square,
+    up to twice it for a long strip)."""
+    return 8 * channels * sum(h * w for h, w in pyramid_shapes(height, width))
+
+
+def decode_bytes(width: int, height: int, channels: int = FILE_CHANNELS) -> int:
+    """Bytes decoding such an image into a :class:`Texture` takes at its peak: the image as
+    float64 and the pyramid it is copied into (:meth:`Texture.from_array`).  What the
+    memory budget counts before a texture is decoded (:mod:`x3dtrace.model.memory`);
+    afterwards the texture's own :attr:`Texture.nbytes`."""
+    return 8 * channels * width * height + texture_bytes(width, height, channels)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -49,12 +79,15 @@ class Texture:
     levels : list of (h_k, w_k, c) float64 arrays, level 0 full size, each
         level half the previous (box filter), down to 1×1
     repeat_s, repeat_t : wrap (True) or clamp (False)
+    data : (n,) float64, the levels one after the other, of which ``levels`` are views
+        (:meth:`from_array` makes it; the compiled lookup reads it as it is: :attr:`packed`)
     """
 
     levels: tuple
     repeat_s: bool = True
     repeat_t: bool = True
     label: str = ""
+    data: np.ndarray | None = dataclasses.field(default=None, repr=False)
 
     @property
     def channels(self) -> int:
@@ -64,21 +97,44 @@ class Texture:
     def has_alpha(self) -> bool:
         return self.channels in (2, 4)
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the mip pyramid (the levels' arrays)."""
+        return sum(level.nbytes for level in self.levels)
+
     @staticmethod
     def from_array(image: np.ndarray, repeat_s=True, repeat_t=True, label="") -> "Texture":
-        """image : (h, w, c) float64 in [0, 1], row 0 at t = 0."""
-        levels = [np.ascontiguousarray(image, dtype=np.float64)]
-        while levels[-1].shape[0] > 1 or levels[-1].shape[1] > 1:
-            levels.append(_halve(levels[-1]))
+        """image : (h, w, c) float64 in [0, 1], row 0 at t = 0.
+
+        The pyramid is one flat buffer (:attr:`data`), each level a view of it, so the
+        compiled lookup's packed form is that buffer, not a second copy."""
+        image = np.asarray(image, dtype=np.float64)
+        h, w, c = image.shape
+        shapes = pyramid_shapes(h, w)
+        data = np.empty(c * sum(a * b for a, b in shapes))
+        levels, offset = [], 0
+        for a, b in shapes:
+            level = data[offset:offset + a * b * c].reshape(a, b, c)
+            level[...] = _halve(levels[-1]) if levels else image
+            levels.append(level)
+            offset += a * b * c
+        data.flags.writeable = False
         for level in levels:
             level.flags.writeable = False
-        return Texture(tuple(levels), bool(repeat_s), bool(repeat_t), label)
+        return Texture(tuple(levels), bool(repeat_s), bool(repeat_t), label, data)
 
     @functools.cached_property
     def packed(self) -> tuple:
-        """The pyramid as one flat array for the compiled lookup (built on first use)."""
+        """The pyramid as one flat array for the compiled lookup: (data, offsets, heights,
+        widths) as :func:`x3dtrace.textures.kernels.pack_levels` makes them; :attr:`data`
+        itself when the texture has it (built on first use otherwise)."""
         from x3dtrace.textures.kernels import pack_levels
-        return pack_levels(self.levels)
+        if self.data is None:
+            return pack_levels(self.levels)
+        sizes = np.array([level.size for level in self.levels], np.int64)
+        offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        return (self.data, offsets, np.array([lv.shape[0] for lv in self.levels], np.int64),
+                np.array([lv.shape[1] for lv in self.levels], np.int64))
 
     def sample(self, st: np.ndarray, footprint: np.ndarray | None = None,
                filter: str = "trilinear", compiled: bool = False) -> np.ndarray:
@@ -215,11 +271,17 @@ def missing_texture(repeat_s=True, repeat_t=True, label="missing") -> Texture:
     return Texture.from_array(_MISSING, repeat_s, repeat_t, label)
 
 
-def pixel_texture_image(image) -> np.ndarray:
-    """SFImage ``(w, h, c, pixels)`` → (h, w, c) float64; the first pixel is bottom-left."""
+def pixel_texture_image(image, loc=None, label=None) -> np.ndarray:
+    """SFImage ``(w, h, c, pixels)`` → (h, w, c) float64; the first pixel is bottom-left.
+
+    Its size is charged to the active memory budget (:func:`decode_bytes`, mip levels
+    included) before the array is made; ``loc``, ``label`` name the PixelTexture in the
+    error."""
     w, h, c, pixels = image
     if w == 0 or h == 0 or c == 0:
         return np.zeros((0, 0, max(c, 1)))
+    memory.charge(("PixelTexture", id(pixels)), decode_bytes(w, h, c),
+                  f"PixelTexture image {w}x{h}×{c}", loc, label, "image")
     shifts = 8 * np.arange(c - 1, -1, -1)
     channels = (np.asarray(pixels, np.int64)[:, None] >> shifts[None, :]) & 0xFF
     return channels.reshape(h, w, c).astype(np.float64) / 255.0
@@ -259,11 +321,21 @@ class TextureCache:
 
     It also records every file it has read (image textures, panorama images, movies):
     :meth:`files`.  A file is recorded when a frame first needs it.
+
+    Each texture a frame asks for is charged to the active memory budget
+    (:mod:`x3dtrace.model.memory`): a new one from its file's header before it is decoded
+    (:func:`decode_bytes`), then, as a cached one is, at its size; over the budget is an
+    X3DError naming the file and the node.  Of a movie, the cache keeps the last
+    :data:`MOVIE_FRAMES` frames decoded (an animation shows each frame once or twice).
     """
+
+    #: Decoded frames kept per movie file.
+    MOVIE_FRAMES = 2
 
     def __init__(self):
         self._entries: dict = {}
         self._files: set[Path] = set()
+        self._movie_frames: dict = {}        # movie file key → its frame keys, oldest first
 
     def files(self) -> frozenset:
         """The resolved paths of every file this cache has read so far."""
@@ -289,15 +361,29 @@ class TextureCache:
             if movie is None:
                 movie = self._entries[("movie",) + file_key] = movies.info(path, loc, label)
             index = movies.frame_index(movie, time, **node_values)
-            key = ("frame",) + file_key + (index, repeat_s, repeat_t)
-            texture = self._entries.get(key)
-            if texture is None:
-                texture = Texture.from_array(movies.read_frame(path, movie, index, loc, label),
-                                             repeat_s, repeat_t, f"{path.name}#{index}")
-                self._entries[key] = texture
         except X3DError as exc:
             warn(f"{exc.reason}; shown as a magenta checker", loc, label, "url")
             return missing_texture(repeat_s, repeat_t)
+        key = ("frame",) + file_key + (index, repeat_s, repeat_t)
+        texture = self._entries.get(key)
+        w, h = movie.size
+        memory.charge(("texture",) + key[1:], texture.nbytes if texture is not None
+                      else decode_bytes(w, h, 3), f"MovieTexture {path.name} frame {index} "
+                      f"({w}x{h})", loc, label, "url")
+        if texture is None:
+            try:
+                texture = Texture.from_array(movies.read_frame(path, movie, index, loc, label),
+                                             repeat_s, repeat_t, f"{path.name}#{index}")
+            except X3DError as exc:
+                warn(f"{exc.reason}; shown as a magenta checker", loc, label, "url")
+                return missing_texture(repeat_s, repeat_t)
+            self._entries[key] = texture
+            memory.charge(("texture",) + key[1:], texture.nbytes, f"MovieTexture {path.name}",
+                          loc, label, "url")
+            kept = self._movie_frames.setdefault(file_key, [])
+            kept.append(key)
+            while len(kept) > self.MOVIE_FRAMES:
+                self._entries.pop(kept.pop(0), None)
         return texture
 
     def image_texture(self, path: Path | None, repeat_s, repeat_t, loc, label) -> Texture:
@@ -308,16 +394,32 @@ class TextureCache:
         key = (str(path), stat.st_mtime_ns, stat.st_size, repeat_s, repeat_t)
         texture = self._entries.get(key)
         if texture is None:
-            try:
-                texture = Texture.from_array(read_image(path, loc, label), repeat_s, repeat_t,
-                                             path.name)
-            except X3DError as exc:
-                warn(f"{exc.reason}; shown as a magenta checker", loc, label, "url")
-                texture = missing_texture(repeat_s, repeat_t)
-            if texture.levels[0].size == 0:
-                texture = missing_texture(repeat_s, repeat_t)
-            self._entries[key] = texture
+            texture = self._entries[key] = self._decode(path, key, repeat_s, repeat_t, loc,
+                                                        label)
+        memory.charge(("texture",) + key, texture.nbytes, f"texture {path.name}", loc, label,
+                      "url")
         return texture
+
+    @staticmethod
+    def _decode(path: Path, key, repeat_s, repeat_t, loc, label) -> Texture:
+        """The texture of an image file, a magenta checker (warned) if it cannot be read.
+        Its size is charged to the memory budget from the file's header before a pixel is
+        decoded: over the budget is an X3DError, not a checker."""
+        try:
+            header = check_image_size(path, MAX_TEXELS, "texture", loc, label, "url")
+        except X3DError as exc:
+            warn(f"{exc.reason}; shown as a magenta checker", loc, label, "url")
+            return missing_texture(repeat_s, repeat_t)
+        memory.charge(("texture",) + key, decode_bytes(header.width, header.height),
+                      f"texture {path.name} ({header.width}x{header.height})", loc, label, "url")
+        try:
+            image = read_image(path, loc, label)
+        except X3DError as exc:
+            warn(f"{exc.reason}; shown as a magenta checker", loc, label, "url")
+            return missing_texture(repeat_s, repeat_t)
+        if image.size == 0:
+            return missing_texture(repeat_s, repeat_t)
+        return Texture.from_array(image, repeat_s, repeat_t, path.name)
 
 
 def texture_matrix(center, rotation: float, scale, translation) -> np.ndarray:

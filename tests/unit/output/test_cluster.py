@@ -456,6 +456,30 @@ def test_animation_file_and_resume_on_the_cluster(tmp_path, client):
     assert pngs(tmp_path / "frames") == serial(tmp_path, job(), times)
 
 
+@pytest.mark.parametrize("suffix, bit_depth", [(".exr", None), (".tif", 16)])
+def test_frame_files_of_other_formats_on_the_cluster_are_the_serial_bytes(tmp_path, client,
+                                                                          suffix, bit_depth):
+    """Workers encode the frame file themselves, metadata included (the client's scene
+    path and options), so it is the file a serial run writes; --resume reads it back."""
+    if suffix == ".exr":
+        pytest.importorskip("OpenEXR")
+    times = frame_times(0.0, 4, 3)
+    j = job(bit_depth=bit_depth)
+    render_sequence(j, times, FrameFiles(str(tmp_path / "dask" / f"f_%d{suffix}")),
+                    scheduler=client)
+    render_sequence(j, times, FrameFiles(str(tmp_path / "serial" / f"f_%d{suffix}")))
+    for k in range(3):
+        name = f"f_{k}{suffix}"
+        assert (tmp_path / "dask" / name).read_bytes() == (tmp_path / "serial" / name).read_bytes()
+    report = render_sequence(j, times, FrameFiles(str(tmp_path / "dask" / f"f_%d{suffix}")),
+                             resume=True, scheduler=client)
+    assert (report.rendered, report.skipped) == (0, 3)
+    report = render_sequence(job(spp=2, bit_depth=bit_depth), times,
+                             FrameFiles(str(tmp_path / "dask" / f"f_%d{suffix}")),
+                             resume=True, scheduler=client)
+    assert (report.rendered, report.skipped) == (3, 0)
+
+
 def test_a_scene_error_on_a_worker_is_one_x3derror(tmp_path, client):
     bad = job(options={"threads": 1, "viewpoint": "nowhere"})
     with pytest.raises(X3DError) as serial_error:
@@ -485,21 +509,61 @@ class KillAtFrame(distributed.WorkerPlugin):
             os.kill(os.getpid(), signal.SIGKILL)
 
 
+def _workers(client) -> set:
+    """The addresses of the workers the scheduler lists now (a fresh query)."""
+    return set(client.scheduler_info()["workers"])
+
+
+def _wait_until(condition, seconds: float, what: str):
+    """Poll ``condition()`` until it returns a true value (returned), or fail naming
+    ``what`` after ``seconds``: a deadline, never a fixed sleep."""
+    import time
+
+    deadline = time.monotonic() + seconds
+    while True:
+        value = condition()
+        if value:
+            return value
+        assert time.monotonic() < deadline, f"{what} within {seconds:g} s"
+        time.sleep(0.1)
+
+
+#: Seconds a loaded machine may take to notice a dead worker and start its replacement
+#: (a Python process importing dask, numpy and x3dtrace): far above the few seconds it
+#: takes idle, so the test does not depend on the machine's load.
+RECOVERY_S = 240
+
+
 def test_a_worker_killed_mid_sequence_costs_nothing_but_time(tmp_path):
     """Acceptance 2: a worker dies by SIGKILL as frame 2 starts; its frames are run again
-    (by the other worker or the one the nanny restarts) and the bytes are the serial ones."""
+    (by the other worker or the one the nanny restarts) and the bytes are the serial ones.
+
+    Nothing here depends on timing: the kill is triggered by the frame's own transition,
+    and each later step waits for a condition (the dead worker gone from the scheduler's
+    list, its replacement registered) with a deadline far above what a machine at load
+    average 9 needs; dask's connect timeouts are raised as generously for this test."""
+    import dask
+
     times = frame_times(0.0, 24, 8)
     marker = tmp_path / "killed"
-    with cluster.connect("local:2") as c:
+    generous = {"distributed.comm.timeouts.connect": f"{RECOVERY_S}s",
+                "distributed.comm.timeouts.tcp": f"{RECOVERY_S}s"}
+    with dask.config.set(generous), cluster.connect("local:2") as c:
         c.register_plugin(KillAtFrame(str(marker), 2), name="kill-at-frame-2")
-        pids = set(c.run(os.getpid).values())
+        _wait_until(lambda: len(_workers(c)) == 2, RECOVERY_S, "two workers registered")
+        pid_of = {pid: address for address, pid in c.run(os.getpid).items()}
         report = render_sequence(job(), times, FrameFiles(str(tmp_path / "dask" / "f_%02d.png")),
                                  scheduler=c)
         assert marker.exists()
         killed = int(marker.read_text())
-        assert killed in pids
-        c.wait_for_workers(2, timeout=20)
-        assert killed not in set(c.run(os.getpid).values())       # it really died
+        assert killed in pid_of
+        # It really died: the scheduler lets it go, and the nanny starts a new process.
+        def replaced():
+            now = _workers(c)
+            return len(now) == 2 and pid_of[killed] not in now
+
+        _wait_until(replaced, RECOVERY_S, "the killed worker replaced by a new one")
+        assert killed not in set(c.run(os.getpid).values())
     assert report.rendered == 8
     assert pngs(tmp_path / "dask") == serial(tmp_path, job(), times)
 
