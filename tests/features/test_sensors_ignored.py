@@ -11,9 +11,11 @@ import x3dtrace
 from tests.conftest import x3d
 from x3dtrace.model.nodes import REGISTRY, Access
 
-IGNORED = ("TouchSensor", "PlaneSensor", "SphereSensor", "CylinderSensor", "ProximitySensor",
-           "VisibilitySensor", "KeySensor", "StringSensor", "LoadSensor", "TransformSensor",
-           "Sound", "AudioClip")
+IGNORED = ("TouchSensor", "PlaneSensor", "SphereSensor", "CylinderSensor", "KeySensor",
+           "StringSensor", "TransformSensor", "Sound", "AudioClip")
+#: Sensors that need no user: evaluated from the camera and the scene (issue 16,
+#: tests/features/test_time_events.py); in SENSORS below none of them is triggered.
+NO_USER = ("ProximitySensor", "VisibilitySensor", "LoadSensor")
 
 SHAPE = ('<Transform DEF="T"><Shape><Appearance><Material diffuseColor="0.7 0.4 0.2"/>'
          '</Appearance><Box/></Shape></Transform><Anchor DEF="A"/>')
@@ -52,6 +54,13 @@ def test_sensors_load_without_warnings_and_change_nothing():
 def test_declared_as_accepted_and_ignored(name):
     node_type = REGISTRY[name]
     assert node_type.roles == frozenset({"sensor"})
+    assert node_type.supported
+
+
+@pytest.mark.parametrize("name", NO_USER)
+def test_sensors_that_need_no_user_are_declared_as_evaluated(name):
+    node_type = REGISTRY[name]
+    assert node_type.roles == frozenset({"sensor", "autosensor"})
     assert node_type.supported
 
 
