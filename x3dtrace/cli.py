@@ -42,7 +42,6 @@ A usage mistake is argparse's usage line and message, exit status 2, with a
 from __future__ import annotations
 
 import argparse
-import difflib
 import importlib
 import os
 import re
@@ -107,6 +106,8 @@ def suggestion(message: str, parser: argparse.ArgumentParser) -> str:
         names = [s for a in parser._actions for s in a.option_strings]
     else:
         return ""
+    import difflib  # only when a word is misspelt
+
     hints = []
     for word in words:
         close = difflib.get_close_matches(word, names, n=1, cutoff=0.6)

@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time as _time
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -35,13 +35,13 @@ from x3dtrace.model.errors import X3DError, warn
 from x3dtrace.model.nodes import SceneGraph
 from x3dtrace.options import MAX_PIXELS, MAX_SPP, RenderOptions, check_size  # noqa: F401
 from x3dtrace.shading.background import background_color
+from x3dtrace.shading.compiled import ShadingTables
 from x3dtrace.shading.integrator import (
     differentials,
     opaque_and_plain,
     shade_plain_into,
     shade_rays,
 )
-from x3dtrace.shading.compiled import ShadingTables
 from x3dtrace.shading.overlay import draw as draw_lines
 from x3dtrace.trace.accel import MAX_REACH, Accelerator
 
@@ -260,15 +260,43 @@ def tile_bounds(width: int, height: int, rays_per_pixel: int, tile_rays: int) ->
 
 def run_tiles(tile, bounds, threads: int) -> list:
     """The one tile loop: ``tile(row0, row1)`` for every tile, on ``threads`` worker
-    threads (Embree and large numpy operations release the GIL); the results in tile
-    order.  Ctrl-C drops the queued tiles."""
-    pool = ThreadPoolExecutor(max(1, threads))
+    threads (Embree, the kernels and large numpy operations release the GIL), each
+    taking the next tile when it is free; the results in tile order.  The first
+    exception (Ctrl-C included) stops the tiles not yet started and is raised here."""
+    bounds = list(bounds)
+    workers = max(1, min(int(threads), len(bounds)))
+    if workers == 1:
+        return [tile(a, b) for a, b in bounds]
+    results: list = [None] * len(bounds)
+    errors: list = []
+    claim = iter(range(len(bounds)))               # next() on it is atomic under the GIL
+    stop = threading.Event()
+
+    def work() -> None:
+        for i in claim:
+            if stop.is_set():
+                return
+            try:
+                results[i] = tile(*bounds[i])
+            except BaseException as error:         # noqa: BLE001 - raised by the caller
+                errors.append(error)
+                stop.set()
+                return
+
+    pool = [threading.Thread(target=work, daemon=True) for _ in range(workers)]
+    for thread in pool:
+        thread.start()
     try:
-        results = [f.result() for f in [pool.submit(tile, a, b) for a, b in bounds]]
+        for thread in pool:
+            while thread.is_alive():
+                thread.join(0.1)                   # wakes for Ctrl-C
     except BaseException:
-        pool.shutdown(wait=True, cancel_futures=True)
+        stop.set()
+        for thread in pool:
+            thread.join()
         raise
-    pool.shutdown(wait=True)
+    if errors:
+        raise errors[0]
     return results
 
 

@@ -16,7 +16,6 @@ from collections import defaultdict, deque
 import numpy as np
 
 from x3dtrace.animation import interpolate as ip
-from x3dtrace.animation import script
 from x3dtrace.model.errors import warn
 from x3dtrace.model.nodes import Access, Node, SceneGraph
 from x3dtrace.model.scripts import is_script
@@ -97,7 +96,7 @@ def frozen(value, like):
 def receive(node: Node, field: str, value, overlay: dict, t: float, seed_splines: bool):
     """Deliver an event; return the output events it causes as (field, value)."""
     name = node.type_name
-    get = lambda f: overlay.get((node.serial, f), node.values[f])  # noqa: E731
+    get = lambda f: overlay.get((node.serial, f), node.values[f])
     if field == "set_fraction":
         fraction = float(value)
         if name in LINEAR:
@@ -161,7 +160,11 @@ def propagate(net: Network, t: float, batches, seed_splines: bool = False,
         ``{(serial, field): value}``, outputs such as ``value_changed`` included.
     """
     overlay = {} if overlay is None else overlay
-    runtime = script.Runtime(net.graph, list(net.nodes), t, overlay) if net.scripts else None
+    runtime = None
+    if net.scripts:                                # the runtime: for Scripts only
+        from x3dtrace.animation import script
+
+        runtime = script.Runtime(net.graph, list(net.nodes), t, overlay)
     queue = deque()
 
     def deliver(node, field, value):

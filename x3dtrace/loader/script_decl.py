@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import re
 
-from x3dtrace.animation.script import compile_check
 from x3dtrace.loader import proto
 from x3dtrace.loader.scope import local_name
 from x3dtrace.model import fields as F
@@ -66,6 +65,8 @@ def node_type(loader, elem, scope, depth, stack, label: str):
                 nodes[0] if nodes else None)
         else:
             values[field.name] = field.default
+    from x3dtrace.animation.script import compile_check  # the runtime: for Scripts only
+
     source = compile_check(_source(loader, elem, scope, label),
                        FileLoc(scope.path, elem.sourceline or 0), label)
     return ScriptType("Script", specs, base.container_field, base.roles, True, source,
