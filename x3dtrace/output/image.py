@@ -53,7 +53,6 @@ import json
 import os
 import stat
 import struct
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
@@ -205,12 +204,11 @@ def atomic_write(path, write) -> None:
         # folder's name limit whenever the real name does.
         stem = os.fsdecode(os.fsencode(path.name)[:100]) if len(os.fsencode(path.name)) > 100 \
             else path.name
-        fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=".part", dir=path.parent)
+        fd, tmp = _create_temporary(path.parent, f".{stem}.", ".part")
     except (OSError, UnicodeDecodeError) as exc:
         raise X3DError(f"cannot write {given}: {getattr(exc, 'strerror', None) or exc}") \
             from None
     os.close(fd)
-    os.chmod(tmp, 0o666 & ~_UMASK)
     try:
         write(tmp)
         check_output_path(path)                   # nothing else took the name meanwhile
@@ -225,6 +223,22 @@ def atomic_write(path, write) -> None:
             pass
         raise
 
+
+
+def _create_temporary(folder: Path, prefix: str, suffix: str) -> tuple[int, str]:
+    """A new file ``folder/prefix<random>suffix`` created exclusively (as mkstemp does,
+    without importing tempfile and random on every render), with the usual permissions
+    (0666 less the umask): (open descriptor, path)."""
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        name = os.path.join(folder, f"{prefix}{os.urandom(6).hex()}{suffix}")
+        try:
+            fd = os.open(name, flags, 0o666)
+        except FileExistsError:
+            continue
+        os.fchmod(fd, 0o666 & ~_UMASK)            # the mode given to open is less the umask
+        return fd, name
+    raise FileExistsError(f"no free temporary name in {folder}")
 
 
 def _stack(color, alpha, convert) -> np.ndarray:
@@ -487,6 +501,8 @@ def write_channels(fh: BinaryIO, channels: dict, metadata: dict | None = None) -
     try:
         exr.File(header, arrays).write(fh)
     except TypeError:                           # bindings that write to a named file only
+        import tempfile
+
         with tempfile.TemporaryDirectory() as folder:
             name = os.path.join(folder, "image.exr")
             exr.File(header, arrays).write(name)
