@@ -14,7 +14,6 @@ import pytest
 from PIL import Image
 
 from tests.conftest import ROOT
-from x3dtrace import cli
 
 SPLINE = ROOT / "scenes" / "spline.x3d"
 EXE = [sys.executable, "-m", "x3dtrace.cli"]
@@ -33,22 +32,6 @@ def animate(*args, cwd=None, check=True, **kw):
 
 def frames(folder):
     return {p.name: p.read_bytes() for p in sorted(folder.glob("*.png"))}
-
-
-@pytest.fixture
-def run(capsys, monkeypatch):
-    """``x3dtrace ARGS`` in this process: (exit status, stdout, stderr)."""
-    monkeypatch.setattr(signal, "signal", lambda *a: None)     # keep pytest's handlers
-
-    def run(*args):
-        try:
-            rc = cli.main([str(a) for a in args])
-        except SystemExit as exc:                               # argparse usage errors
-            rc = exc.code
-        out, err = capsys.readouterr()
-        return rc, out, err
-
-    return run
 
 
 def test_frames_named_from_zero_with_a_summary_line(tmp_path, run):

@@ -6,7 +6,6 @@ References are made here: the float32 render from the API, the pass arrays from 
 """
 
 import shutil
-import signal
 
 import numpy as np
 import pytest
@@ -15,29 +14,12 @@ from PIL import Image
 
 import x3dtrace
 from tests.conftest import ROOT, SCENES
-from x3dtrace import cli
 from x3dtrace._version import __version__
 
 OpenEXR = pytest.importorskip("OpenEXR", reason="the exr extra is not installed")
 
 SPLINE = ROOT / "scenes" / "spline.x3d"
 SMALL = ["--size", "24x18", "--spp", "1", "--threads", "1"]
-
-
-@pytest.fixture
-def run(capsys, monkeypatch, tmp_path):
-    """``x3dtrace ARGS`` in this process, in tmp_path: (exit status, stdout, stderr)."""
-    monkeypatch.setattr(signal, "signal", lambda *a: None)     # keep pytest's handlers
-    monkeypatch.chdir(tmp_path)
-
-    def run(*args):
-        try:
-            rc = cli.main([str(a) for a in args])
-        except SystemExit as exc:                               # argparse usage errors
-            rc = exc.code
-        out, err = capsys.readouterr()
-        return rc, out, err
-    return run
 
 
 def exr(path) -> dict:

@@ -9,7 +9,6 @@ come from rendering the scene alone with :meth:`x3dtrace.Scene.render`.
 """
 
 import shutil
-import signal
 from pathlib import Path
 
 import numpy as np
@@ -19,26 +18,9 @@ from PIL import Image
 
 import x3dtrace
 from tests.conftest import SCENES, x3d
-from x3dtrace import cli
 from x3dtrace.output import stills
 
 SIZE = ["--size", "16x12", "--spp", "1", "--threads", "1"]
-
-
-@pytest.fixture
-def run(capsys, monkeypatch, tmp_path):
-    """``x3dtrace ARGS`` in this process, in tmp_path: (exit status, stdout, stderr)."""
-    monkeypatch.setattr(signal, "signal", lambda *a: None)     # keep pytest's handlers
-    monkeypatch.chdir(tmp_path)
-
-    def run(*args):
-        try:
-            rc = cli.main([str(a) for a in args])
-        except SystemExit as exc:                               # argparse usage errors
-            rc = exc.code
-        out, err = capsys.readouterr()
-        return rc, out, err
-    return run
 
 
 @pytest.fixture
