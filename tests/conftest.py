@@ -4,7 +4,9 @@ small inline scenes."""
 from __future__ import annotations
 
 import signal
+import struct
 import warnings
+import zlib
 from pathlib import Path
 
 import pytest
@@ -45,3 +47,14 @@ def quiet():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         yield
+
+
+def png_header_only(width: int, height: int) -> bytes:
+    """A valid PNG signature and IHDR declaring width × height RGB pixels, then a tiny
+    IDAT: what a decompression bomb looks like from its header."""
+    def chunk(kind, data):
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
+            + chunk(b"IDAT", zlib.compress(b"\0" * 64)) + chunk(b"IEND", b""))

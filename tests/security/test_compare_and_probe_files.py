@@ -5,29 +5,17 @@ heat map and side-by-side, a pass's picture and values — may be the scene, a f
 reads, or an input image; the file is left as it was.
 """
 
-import struct
 import time
-import zlib
 
 import numpy as np
 import pytest
 from PIL import Image
 
 import x3dtrace.scene
-from tests.conftest import x3d
+from tests.conftest import png_header_only, x3d
 from x3dtrace import X3DError
 from x3dtrace.cli import main
 from x3dtrace.diagnostics import compare as diagnostics_compare
-
-
-def png_header_only(width, height):
-    """A valid PNG signature and IHDR declaring width × height RGB, then a tiny IDAT."""
-    def chunk(kind, data):
-        body = kind + data
-        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
-    ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
-            + chunk(b"IDAT", zlib.compress(b"\0" * 64)) + chunk(b"IEND", b""))
 
 
 @pytest.fixture

@@ -2,24 +2,13 @@
 
 import struct
 import time
-import zlib
 
 import numpy as np
 import pytest
 
 import x3dtrace
-from tests.conftest import x3d
+from tests.conftest import png_header_only, x3d
 from x3dtrace import X3DError, X3DWarning
-
-
-def png_header_only(width, height):
-    """A PNG that declares width × height RGB pixels but holds one row of data."""
-    def chunk(kind, data):
-        body = kind + data
-        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
-    ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
-            + chunk(b"IDAT", zlib.compress(b"\0" * 64)) + chunk(b"IEND", b""))
 
 
 def gif_canvas(width, height, frames=1):
