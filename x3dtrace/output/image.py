@@ -167,7 +167,7 @@ def check_output_path(path, protected=()) -> Path:
         info = None
     except OSError as exc:                        # ENAMETOOLONG, ENOTDIR, ELOOP, EACCES
         raise X3DError(f"cannot write {given}: {exc.strerror or exc}") from None
-    if protected:
+    if protected and info is not None:   # a name that does not exist is no file read
         _check_protected(path, given, info, protected)
     return path
 
