@@ -95,36 +95,43 @@ MAX_FRAMES = 1_000_000
 
 
 # -- which frames --------------------------------------------------------------------------
+def _checked_fps(fps) -> float:
+    fps = float(fps)
+    if not (math.isfinite(fps) and fps > 0):
+        raise X3DError(f"fps must be a finite number > 0, not {fps:g}")
+    return fps
+
+
+def _checked_count(n) -> int:
+    n = int(n)
+    if n > MAX_FRAMES:
+        raise X3DError(f"{n} frames is more than the limit of {MAX_FRAMES}")
+    return n
+
+
 def frame_count(duration: float, fps: float) -> int:
     """Frames k >= 0 with k/fps < duration: 8 s at 24 fps is 192 frames (t = 0 … 7.958).
 
     A product duration·fps within 1e-9 of a whole number counts as that number,
     so 0.3 s at 10 fps is 3 frames, not 4.  At least one frame.
     """
-    duration, fps = float(duration), float(fps)
-    if not (math.isfinite(fps) and fps > 0):
-        raise X3DError(f"fps must be a finite number > 0, not {fps:g}")
+    duration, fps = float(duration), _checked_fps(fps)
     if not (math.isfinite(duration) and duration > 0):
         raise X3DError(f"duration must be a finite number of seconds > 0, not {duration:g}")
     exact = duration * fps
     nearest = round(exact)
     n = nearest if abs(exact - nearest) <= 1e-9 * max(1.0, exact) else math.ceil(exact)
-    n = max(1, int(n))
-    if n > MAX_FRAMES:
-        raise X3DError(f"{n} frames is more than the limit of {MAX_FRAMES}")
-    return n
+    return _checked_count(max(1, int(n)))
 
 
 def frame_times(start: float, fps: float, count: int) -> list[float]:
     """[start + k/fps for k in range(count)]: each time from k, never accumulated."""
-    start, fps = float(start), float(fps)
+    start = float(start)
     if not math.isfinite(start):
         raise X3DError(f"start must be a finite time, not {start:g}")
-    if not (math.isfinite(fps) and fps > 0):
-        raise X3DError(f"fps must be a finite number > 0, not {fps:g}")
-    if int(count) > MAX_FRAMES:                # --frames is held to the limit --duration is
-        raise X3DError(f"{int(count)} frames is more than the limit of {MAX_FRAMES}")
-    return [start + k / fps for k in range(int(count))]
+    fps = _checked_fps(fps)
+    count = _checked_count(count)              # --frames is held to the limit --duration is
+    return [start + k / fps for k in range(count)]
 
 
 # -- where they go -------------------------------------------------------------------------
